@@ -1,0 +1,58 @@
+"""The ``toolmacgyver`` command line: one sub-command per module in :mod:`toolmacgyver.commands`.
+
+Each command module defines ``register(subparsers)``, which adds its parser and sets ``run`` as the parser's
+default ``func``. Heavy imports (robosuite, rerun) happen inside ``run``, so ``--help`` stays fast.
+A :class:`~toolmacgyver.errors.ToolMacgyverError` is a user mistake or an environment problem: it is printed
+as one line, without a traceback, and the exit status is 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import ToolMacgyverError
+
+
+def command_modules() -> list[str]:
+    """Names of the command modules in :mod:`toolmacgyver.commands`, alphabetically."""
+    from . import commands
+
+    return sorted(
+        info.name for info in pkgutil.iter_modules(commands.__path__) if not info.name.startswith("_")
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="toolmacgyver",
+        description="Construct a tool from parts on a table: superquadric fitting, construction ranking "
+        "(Nair et al., ICRA 2019) and robosuite build-and-test.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in command_modules():
+        importlib.import_module(f"{__package__}.commands.{name}").register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        status = args.func(args)
+    except ToolMacgyverError as error:
+        print(f"toolmacgyver {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"toolmacgyver {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(status or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

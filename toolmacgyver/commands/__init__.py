@@ -1,0 +1,1 @@
+"""Sub-commands of the ``toolmacgyver`` CLI; see :mod:`toolmacgyver.cli`."""
