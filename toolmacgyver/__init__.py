@@ -12,6 +12,11 @@ from ._gl import select_headless_gl as _select_headless_gl
 
 _select_headless_gl()
 
+from ._register import register_environments as _register_environments  # noqa: E402
 from .errors import ToolMacgyverError as ToolMacgyverError  # noqa: E402
+
+# robosuite.make("ToolConstructionHammer", ...) works after `import toolmacgyver`; robosuite itself is only
+# imported when the user imports it (see toolmacgyver._register).
+_register_environments()
 
 __version__ = "0.1.0"

@@ -1,0 +1,184 @@
+"""The robosuite tool-construction environments: registration, lifecycle, observations, magnets, fixtures."""
+
+import mujoco
+import numpy as np
+import pytest
+
+import toolmacgyver  # noqa: F401  (registers the environments)
+
+TASKS = ("ToolConstructionHammer", "ToolConstructionSpoon", "ToolConstructionSpatula")
+#: Parts resting on the table move less than this [m] over a second of zero actions.
+SETTLE_TOL = 0.01
+
+
+def _make(name, robot="Panda", **kwargs):
+    import robosuite
+
+    return robosuite.make(name, robots=robot, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def hammer():
+    env = _make("ToolConstructionHammer", seed=3)
+    yield env
+    env.close()
+
+
+def test_robosuite_make_finds_the_environments_after_import():
+    from robosuite.environments.base import REGISTERED_ENVS
+
+    for name in (*TASKS, "ToolConstructionEnv"):
+        assert name in REGISTERED_ENVS
+
+
+def test_importing_toolmacgyver_does_not_import_robosuite():
+    import subprocess
+    import sys
+
+    code = "import sys, toolmacgyver, toolmacgyver.scenario; print('robosuite' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+@pytest.mark.parametrize("name", TASKS)
+def test_each_environment_makes_resets_and_steps(name, robot):
+    env = _make(name, robot, seed=0)
+    try:
+        obs = env.reset()
+        parts = [p.id for p in env.scenario.parts]
+        for pid in parts:
+            assert obs[f"part_{pid}_pos"].shape == (3,) and obs[f"part_{pid}_quat"].shape == (4,)
+        assert obs["magnets_engaged"].shape == (len(env.magnets.pairs),)
+        start = {pid: obs[f"part_{pid}_pos"].copy() for pid in parts}
+        for _ in range(20):
+            obs, reward, _, info = env.step(np.zeros(env.action_dim))
+        assert reward == 0.0 and not info["success"]
+        for pid in parts:  # resting parts stay where they were put
+            assert np.linalg.norm(obs[f"part_{pid}_pos"] - start[pid]) < SETTLE_TOL, pid
+        assert not obs["magnets_engaged"].any()
+    finally:
+        env.close()
+
+
+def test_seeded_resets_are_identical():
+    a, b = _make("ToolConstructionHammer", seed=11), _make("ToolConstructionHammer", seed=11)
+    try:
+        qa, qb = a.reset(), b.reset()
+        for key in qa:
+            if key.startswith("part_"):
+                np.testing.assert_array_equal(qa[key], qb[key])
+        other = _make("ToolConstructionHammer", seed=12)
+        qc = other.reset()
+        other.close()
+        assert not np.allclose(qa["part_A_pos"], qc["part_A_pos"])
+    finally:
+        a.close()
+        b.close()
+
+
+def test_generic_environment_takes_a_spec_path():
+    from toolmacgyver.scenario import load_scenario
+
+    spec = load_scenario("spatula")
+    env = _make("ToolConstructionEnv", scenario=spec.source, seed=0)
+    try:
+        assert env.scenario.name == "spatula"
+        env.reset()
+    finally:
+        env.close()
+
+
+def test_generic_environment_without_a_scenario_is_a_clear_error():
+    from toolmacgyver.errors import InputError
+
+    with pytest.raises(InputError, match="scenario"):
+        _make("ToolConstructionEnv")
+
+
+def _place_mated(env, pair_index):
+    """Teleport part b so its magnet touches part a's magnet, axes opposed (a scripted build)."""
+    data, model = env.sim.data._data, env.sim.model._model
+    pair = env.magnets.pairs[pair_index]
+    sa = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, pair.a.site)
+    sb = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, pair.b.site)
+    part_b = env.parts[pair.b.part]
+    za = data.site_xmat[sa].reshape(3, 3)[:, 2]
+    # orientation of b: rotate b's site axis onto -za
+    site_b_local = model.site_quat[sb]
+    target_axis = -za
+    from toolmacgyver.sim.parts import quat_wxyz_from_z_axis
+
+    q_site_world = quat_wxyz_from_z_axis(target_axis)
+    q_local_inv = np.zeros(4)
+    mujoco.mju_negQuat(q_local_inv, site_b_local)
+    q_body = np.zeros(4)
+    mujoco.mju_mulQuat(q_body, q_site_world, q_local_inv)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, q_body)
+    pos_b = data.site_xpos[sa] + 0.004 * za - rot.reshape(3, 3) @ model.site_pos[sb]
+    adr = env._free_qpos(part_b)
+    data.qpos[adr : adr + 7] = [*pos_b, *q_body]
+    data.qvel[model.jnt_dofadr[model.joint(part_b.joints[0]).id] :][:6] = 0
+    mujoco.mj_forward(model, data)
+
+
+def test_opposite_magnets_engage_in_the_scene_and_like_poles_do_not(hammer):
+    env = hammer
+    env.reset()
+    opposite = next(k for k, p in enumerate(env.magnets.pairs) if p.opposite)
+    _place_mated(env, opposite)
+    for _ in range(5):
+        env.step(np.zeros(env.action_dim))
+    assert env.magnets.engaged_mask()[opposite]
+    kinds = [e.kind for e in env.magnets.events]
+    assert "engaged" in kinds
+
+
+def test_nail_success_check_on_scripted_states(hammer):
+    env = hammer
+    env.reset()
+    data = env.sim.data._data
+    assert not env._check_success()
+    fixture = env.fixture
+    data.qpos[fixture._qpos] = -1.5 * env.scenario.fixture.success_depth
+    mujoco.mj_forward(env.sim.model._model, data)
+    assert fixture.success(data)
+    assert not env._check_success()  # no tool: nothing is welded
+
+
+def test_lettuce_success_needs_a_part_under_it():
+    env = _make("ToolConstructionSpatula", seed=0)
+    try:
+        env.reset()
+        data, model = env.sim.data._data, env.sim.model._model
+        fixture = env.fixture
+        assert not fixture.success(data)
+        # Put the flat part D high above the table and the lettuce resting on it.
+        part = env.parts["D"]
+        adr = env._free_qpos(part)
+        lifted = np.array([0.0, 0.0, env.table_offset[2] + 0.15])
+        data.qpos[adr : adr + 7] = [*lifted, 1, 0, 0, 0]
+        top = part.top_offset[2]
+        half = np.asarray(env.scenario.fixture.size)
+        resting = lifted + np.array([0.0, 0.0, top + half[2] - 1e-4])
+        data.qpos[fixture._qpos : fixture._qpos + 7] = [*resting, 1, 0, 0, 0]
+        mujoco.mj_forward(model, data)
+        assert fixture.success(data)
+    finally:
+        env.close()
+
+
+def test_beans_count_only_when_carried_above_the_rim():
+    env = _make("ToolConstructionSpoon", seed=0)
+    try:
+        env.reset()
+        data = env.sim.data._data
+        fixture = env.fixture
+        for _ in range(10):
+            env.step(np.zeros(env.action_dim))
+        measured = fixture.measure(data)
+        assert measured["beans_carried"] == 0 and measured["beans_above_rim"] == 0
+        assert len(fixture._bean_bodies) >= 10
+    finally:
+        env.close()

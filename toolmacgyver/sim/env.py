@@ -1,0 +1,362 @@
+"""robosuite environments for tool construction: a table with candidate parts carrying magnets, a fixture to
+test the built tool on, and an overhead RGB-D camera.
+
+``ToolConstructionEnv(robots, scenario=...)`` takes any scenario (a name in ``tasks/`` or a path to a spec);
+``ToolConstructionHammer``, ``ToolConstructionSpoon`` and ``ToolConstructionSpatula`` fix it. robosuite registers
+every subclass of its environments by class name, so ``robosuite.make("ToolConstructionHammer", robots="Panda")``
+works once :mod:`toolmacgyver` is imported. The lifecycle follows robosuite's (``_load_model``,
+``_setup_references``, ``_setup_observables``, ``_reset_internal``, ``reward``, ``_check_success``); the
+magnets act on every physics substep (see :mod:`toolmacgyver.sim.magnets`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
+from robosuite.models.arenas import TableArena
+from robosuite.models.tasks import ManipulationTask
+from robosuite.utils.mjcf_utils import new_element
+from robosuite.utils.observables import Observable, sensor
+
+from ..errors import InputError
+from .fixtures import make_fixture
+from .grasp import GraspAssist
+from .magnets import Magnet, MagnetPair, MagnetSystem
+from .parts import PartObject
+
+#: Gap left under a part when it is placed on the table [m]; it settles in the first steps.
+PLACEMENT_DROP = 0.002
+#: Solver parameters of the magnet welds: a stiff but not instantaneous snap (time constant 20 ms).
+WELD_SOLREF = "0.02 1"
+WELD_SOLIMP = "0.9 0.95 0.001"
+
+#: What the tool-construction environments change from robosuite's defaults: no camera observations and no
+#: initialisation noise (renders and noise are opt-in), soft resets (stable ids, 2 ms instead of 160 ms), and a
+#: long horizon, since a build-and-test attempt takes minutes of simulated time.
+DEFAULTS: dict[str, Any] = {
+    "use_camera_obs": False,
+    "has_renderer": False,
+    "has_offscreen_renderer": False,
+    "initialization_noise": None,
+    "hard_reset": False,
+    "horizon": 100_000,
+    "ignore_done": True,
+    "camera_names": "overhead",
+}
+
+
+def look_at_quat_wxyz(position, target, up_hint=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Orientation (w, x, y, z) of a MuJoCo camera at ``position`` looking at ``target``.
+
+    MuJoCo cameras look along their -z axis with +y up in the image; when the view is vertical the image's up
+    is the world +x axis (away from the robot).
+    """
+    forward = np.asarray(target, float) - np.asarray(position, float)
+    forward /= np.linalg.norm(forward)
+    up = np.asarray(up_hint, float)
+    if abs(forward @ up) > 0.99:
+        up = np.array([1.0, 0.0, 0.0])
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    rotation = np.column_stack([right, true_up, -forward])
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, rotation.ravel())
+    return quat
+
+
+class ToolConstructionEnv(ManipulationEnv):
+    """A robot at a table with the candidate parts of a scenario, their magnets and the task's fixture.
+
+    Parameters
+    ----------
+    robots : str or list of str
+        ``"Panda"`` or ``"Sawyer"`` (any single-arm robosuite manipulator).
+    scenario : str, Path or Scenario
+        A scenario name in ``tasks/`` (``"hammer"``), a path to a ``.toml`` spec, or a loaded
+        :class:`toolmacgyver.scenario.Scenario`.
+    seed : int, optional
+        Seeds the part placements: two environments with the same seed reset identically.
+    **kwargs
+        robosuite's usual keyword arguments (``controller_configs``, ``control_freq``, ``has_renderer``,
+        ``camera_names`` ...), with the defaults of :data:`DEFAULTS`.
+    """
+
+    default_scenario: ClassVar[str | None] = None
+
+    def __init__(self, robots, scenario=None, *, seed: int | None = None, **kwargs):
+        from ..scenario import Scenario, load_scenario
+
+        scenario = scenario if scenario is not None else self.default_scenario
+        if scenario is None:
+            raise InputError(
+                "ToolConstructionEnv needs scenario=NAME or PATH (e.g. 'hammer' or 'my_task.toml')"
+            )
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self._source_dir = Path(self.scenario.source).parent if self.scenario.source else None
+        self.table_full_size = tuple(self.scenario.table.size)
+        self.table_friction = tuple(self.scenario.table.friction)
+        self.table_offset = np.asarray(self.scenario.table.offset, dtype=float)
+        self.parts: dict[str, PartObject] = {}
+        self.magnets = self._build_magnet_system()
+        self.magnet_events_this_step: list = []
+        self._cameras: dict = {}
+        options = {**DEFAULTS, **kwargs}
+        super().__init__(robots=robots, seed=seed, **options)
+
+    # -- model ---------------------------------------------------------------------------------------------
+
+    def _build_magnet_system(self) -> MagnetSystem:
+        magnets = [
+            Magnet(part.id, k, f"part_{part.id}_magnet{k}", f"part_{part.id}_root", m.polarity, m.strength)
+            for part in self.scenario.parts
+            for k, m in enumerate(part.magnets)
+        ]
+        pairs = [
+            MagnetPair(a, b, weld=f"magnet_weld_{a.part}{a.index}_{b.part}{b.index}")
+            for i, a in enumerate(magnets)
+            for b in magnets[i + 1 :]
+            if a.part != b.part
+        ]
+        build = self.scenario.build
+        return MagnetSystem(pairs, build.capture_distance, build.capture_angle_deg)
+
+    def _load_model(self):
+        super()._load_model()
+        robot_model = self.robots[0].robot_model
+        robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
+        arena = TableArena(
+            table_full_size=self.table_full_size,
+            table_friction=self.table_friction,
+            table_offset=self.table_offset,
+        )
+        arena.set_origin([0, 0, 0])
+        for camera in (self.scenario.camera, *self.scenario.extra_cameras):
+            arena.set_camera(
+                camera_name=camera.name,
+                pos=list(camera.position),
+                quat=list(look_at_quat_wxyz(camera.position, camera.look_at)),
+                camera_attribs={"fovy": f"{camera.fovy_deg:g}"},
+            )
+        self.parts = {spec.id: PartObject(spec, source_dir=self._source_dir) for spec in self.scenario.parts}
+        self.model = ManipulationTask(
+            mujoco_arena=arena,
+            mujoco_robots=[robot.robot_model for robot in self.robots],
+            mujoco_objects=list(self.parts.values()),
+        )
+        for pair in self.magnets.pairs:
+            self.model.equality.append(
+                new_element(
+                    "weld",
+                    name=pair.weld,
+                    body1=pair.a.body,
+                    body2=pair.b.body,
+                    active="false",
+                    solref=WELD_SOLREF,
+                    solimp=WELD_SOLIMP,
+                )
+            )
+        self.fixture = make_fixture(self.scenario.fixture)
+        self.fixture.add_to(self.model.worldbody, self.table_offset)
+        gripper = self._gripper_model()
+        self.grasp_assist = GraspAssist(
+            gripper_body=gripper.root_body,
+            part_bodies={pid: part.root_body for pid, part in self.parts.items()},
+            left_finger_geoms=list(gripper.important_geoms["left_finger"]),
+            right_finger_geoms=list(gripper.important_geoms["right_finger"]),
+        )
+        for pid, part in self.parts.items():
+            self.model.equality.append(
+                new_element(
+                    "weld",
+                    name=self.grasp_assist.weld_name(pid),
+                    body1=gripper.root_body,
+                    body2=part.root_body,
+                    active="false",
+                    solref=WELD_SOLREF,
+                    solimp=WELD_SOLIMP,
+                )
+            )
+
+    def _gripper_model(self):
+        gripper = self.robots[0].gripper
+        return gripper["right"] if isinstance(gripper, dict) else gripper
+
+    def _setup_references(self):
+        super()._setup_references()
+        model = self.sim.model._model
+        self.part_body_ids = {
+            pid: self.sim.model.body_name2id(part.root_body) for pid, part in self.parts.items()
+        }
+        gripper_geoms = {self.sim.model.geom_name2id(g) for g in self._gripper_model().contact_geoms}
+        self.magnets.bind(model)
+        self.grasp_assist.bind(model)
+        self.fixture.bind(model, set(self.part_body_ids.values()), gripper_geoms)
+
+    def _setup_observables(self):
+        observables = super()._setup_observables()
+        modality = "object"
+        sensors = []
+        for pid, body in self.part_body_ids.items():
+            sensors += self._part_sensors(pid, body, modality)
+
+        @sensor(modality=modality)
+        def magnets_engaged(obs_cache):
+            return self.magnets.engaged_mask().astype(float)
+
+        @sensor(modality=modality)
+        def magnet_loads(obs_cache):
+            return self.magnets.loads(self.sim.data._data)
+
+        @sensor(modality=modality)
+        def fixture_state(obs_cache):
+            return np.array(list(self.fixture.measure(self.sim.data._data).values()))
+
+        @sensor(modality=modality)
+        def part_grasped(obs_cache):
+            return np.array([float(pid == self.grasp_assist.held) for pid in self.part_body_ids])
+
+        sensors += [magnets_engaged, magnet_loads, fixture_state, part_grasped]
+        for s in sensors:
+            observables[s.__name__] = Observable(name=s.__name__, sensor=s, sampling_rate=self.control_freq)
+        return observables
+
+    def _part_sensors(self, pid: str, body: int, modality: str):
+        @sensor(modality=modality)
+        def pos(obs_cache):
+            return np.array(self.sim.data.body_xpos[body])
+
+        @sensor(modality=modality)
+        def quat(obs_cache):
+            wxyz = self.sim.data.body_xquat[body]
+            return np.array([wxyz[1], wxyz[2], wxyz[3], wxyz[0]])  # robosuite observations are xyzw
+
+        pos.__name__, quat.__name__ = f"part_{pid}_pos", f"part_{pid}_quat"
+        return [pos, quat]
+
+    # -- reset and step ------------------------------------------------------------------------------------
+
+    def _reset_internal(self):
+        super()._reset_internal()
+        data = self.sim.data._data
+        self.magnets.reset(data)
+        self.grasp_assist.reset(data)
+        self._gripper_closing = False
+        data.xfrc_applied[:] = 0.0
+        if not self.deterministic_reset:
+            for pid, part in self.parts.items():
+                data.qpos[self._free_qpos(part) : self._free_qpos(part) + 7] = self.sample_part_pose(pid)
+        self.fixture.reset(data, self.rng)
+        mujoco.mj_forward(self.sim.model._model, data)
+
+    def _free_qpos(self, part: PartObject) -> int:
+        return int(self.sim.model.get_joint_qpos_addr(part.joints[0])[0])
+
+    def sample_part_pose(self, part_id: str) -> np.ndarray:
+        """A start pose (x, y, z, qw, qx, qy, qz) for a part, drawn from its placement ranges with ``self.rng``."""
+        spec = self.scenario.part(part_id)
+        bounds = self.scenario.mesh_bounds(spec) if spec.geometry == "mesh" else None
+        position, quat_wxyz = spec.start_pose(self.rng, table_top=self.table_offset, mesh_bounds=bounds)
+        return np.concatenate([position + np.array([0.0, 0.0, PLACEMENT_DROP]), quat_wxyz])
+
+    def _pre_action(self, action, policy_step=False):
+        super()._pre_action(action, policy_step)
+        if policy_step and len(action):
+            self._gripper_closing = float(action[-1]) > 0  # robosuite grippers: -1 open, +1 close, last
+        self.magnets.before_substep(self.sim.data._data)
+
+    def _update_observables(self, force=False):
+        if not force:  # called after every physics substep: the constraint forces are valid now
+            model, data = self.sim.model._model, self.sim.data._data
+            self.magnet_events_this_step.extend(self.magnets.after_substep(model, data))
+            self.grasp_assist.update(model, data, self._gripper_closing)
+        super()._update_observables(force=force)
+
+    def step(self, action):
+        self.magnet_events_this_step = []
+        observations, reward, done, info = super().step(action)
+        info["magnet_events"] = list(self.magnet_events_this_step)
+        info["success"] = self._check_success()
+        return observations, reward, done, info
+
+    # -- task ----------------------------------------------------------------------------------------------
+
+    def tool_intact(self) -> bool:
+        """No magnet joint has broken since the last reset."""
+        return not any(event.kind == "broke" for event in self.magnets.events)
+
+    def _check_success(self) -> bool:
+        data = self.sim.data._data
+        if self.scenario.task == "strike":
+            return (
+                self.fixture.success(data) and self.tool_intact() and bool(self.magnets.engaged_mask().any())
+            )
+        return self.fixture.success(data)
+
+    def reward(self, action=None) -> float:
+        """Sparse: 1 when the task's success check holds."""
+        return float(self._check_success())
+
+    # -- convenience ---------------------------------------------------------------------------------------
+
+    def capture_rgbd(self, camera: str | None = None, *, width: int | None = None, height: int | None = None):
+        """An RGB-D frame (:class:`toolmacgyver.sim.camera.RGBDFrame`) of a scenario camera, exact metric depth.
+
+        ``camera`` defaults to the scenario's overhead camera, the size to the spec's. The renderer is kept for
+        the next capture and freed by :meth:`close`.
+        """
+        from .camera import RgbdCamera
+
+        spec = self.camera_spec(camera)
+        size = (width or spec.width, height or spec.height)
+        model = self.sim.model._model
+        key = (spec.name, *size)
+        cached = self._cameras.get(key)
+        if cached is None or cached.model is not model:
+            if cached is not None:
+                cached.close()
+            model.vis.global_.offwidth = max(model.vis.global_.offwidth, size[0])
+            model.vis.global_.offheight = max(model.vis.global_.offheight, size[1])
+            cached = self._cameras[key] = RgbdCamera(model, spec.name, width=size[0], height=size[1])
+        return cached.render(self.sim.data._data)
+
+    def camera_spec(self, camera: str | None = None):
+        """The scenario's spec of a camera (default: the overhead one); unknown names list the valid ones."""
+        cameras = {c.name: c for c in (self.scenario.camera, *self.scenario.extra_cameras)}
+        name = camera or self.scenario.camera.name
+        if name not in cameras:
+            raise InputError(f"unknown camera {name!r}; the scenario has: {', '.join(cameras)}")
+        return cameras[name]
+
+    def close(self):
+        for camera in self._cameras.values():
+            camera.close()
+        self._cameras.clear()
+        super().close()
+
+    def part_pose(self, part_id: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) [m] and orientation quat_wxyz (4,) of a part."""
+        body = self.part_body_ids[part_id]
+        return self.sim.data.body_xpos[body].copy(), self.sim.data.body_xquat[body].copy()
+
+
+class ToolConstructionHammer(ToolConstructionEnv):
+    """Build a hammer from four wooden blocks; test it by driving a nail (``tasks/hammer.toml``)."""
+
+    default_scenario = "hammer"
+
+
+class ToolConstructionSpoon(ToolConstructionEnv):
+    """Build a spoon from two handles and two scoops; test it by scooping beans (``tasks/spoon.toml``)."""
+
+    default_scenario = "spoon"
+
+
+class ToolConstructionSpatula(ToolConstructionEnv):
+    """Build a spatula from three handles and a flat piece; test it by lifting lettuce (``tasks/spatula.toml``)."""
+
+    default_scenario = "spatula"

@@ -1,0 +1,358 @@
+"""Task fixtures (a nail to drive, a bowl of beans, a piece of lettuce) and their success measures.
+
+Each fixture adds its bodies to the task's MJCF and, once the simulation exists, measures its own outcome from
+the physics: how far the nail went in, how many beans ride in a part above the bowl's rim, how high the lettuce
+rests on a part. Nothing here knows which construction is being tested.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from robosuite.utils.mjcf_utils import array_to_string, new_body, new_element, new_geom
+
+#: A bean or the lettuce counts as lifted only this far [m] above where it must clear (rim, rest height).
+LIFT_MARGIN = 0.005
+
+
+def _body(parent, name, pos):
+    body = new_body(name=name, pos=array_to_string(pos))
+    parent.append(body)
+    return body
+
+
+class Fixture:
+    """Base class: ``add_to(worldbody, table_top)``, ``bind(model)``, ``reset(data, rng)``, ``measure(data)``."""
+
+    spec = None
+
+    def add_to(self, worldbody, table_top: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def bind(self, model: mujoco.MjModel, part_bodies: set[int], gripper_geoms: set[int]) -> None:
+        self._model = model
+        self._part_bodies = part_bodies
+        self._gripper_geoms = gripper_geoms
+
+    def reset(self, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        pass
+
+    def measure(self, data: mujoco.MjData) -> dict[str, float]:
+        raise NotImplementedError
+
+    def success(self, data: mujoco.MjData) -> bool:
+        raise NotImplementedError
+
+    def _id(self, kind, name) -> int:
+        return mujoco.mj_name2id(self._model, kind, name)
+
+
+class NailFixture(Fixture):
+    """A block on the table with a nail standing in it, held by friction.
+
+    The nail is a body on a vertical slide joint whose ``frictionloss`` is the spec's holding force [N]: a blow
+    whose force exceeds it drives the nail in. Success: driven at least ``success_depth`` [m].
+    """
+
+    def __init__(self, spec):
+        self.spec = spec
+
+    def add_to(self, worldbody, table_top):
+        s = self.spec
+        half = np.asarray(s.block_size, dtype=float)
+        centre = np.array(
+            [table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2] + half[2]]
+        )
+        block = _body(worldbody, "fixture_block", centre)
+        block.append(
+            new_geom(name="fixture_block_g", type="box", size=half, group=0, rgba=(0.45, 0.3, 0.2, 1))
+        )
+        block.append(
+            new_geom(
+                name="fixture_block_v",
+                type="box",
+                size=half,
+                group=1,
+                contype="0",
+                conaffinity="0",
+                rgba=(0.45, 0.3, 0.2, 1),
+            )
+        )
+        standing = s.nail_exposed  # how far the nail sticks out of the block before the strike
+        nail = _body(block, "fixture_nail", (0, 0, half[2] + standing - s.nail_length / 2))
+        # The wood holds the nail: its weight is compensated (a soft friction constraint would let it creep
+        # down under gravity), and the friction constraint is made stiff, so only a blow moves it.
+        nail.set("gravcomp", "1")
+        nail.append(
+            new_element(
+                "joint",
+                name="fixture_nail_slide",
+                type="slide",
+                axis="0 0 1",
+                range=f"{-standing:.4f} 0",
+                limited="true",
+                frictionloss=f"{s.nail_friction:.4g}",
+                damping="0.5",
+                armature="0.001",
+                solreffriction="0.004 1",
+                solimpfriction="0.99 0.999 0.001",
+            )
+        )
+        shank = (s.nail_radius, s.nail_length / 2)
+        head = (2.5 * s.nail_radius, 0.002)
+        for group in (0, 1):
+            extra = {} if group == 0 else {"contype": "0", "conaffinity": "0"}
+            # The shank passes through the block without touching it: only the head collides.
+            nail.append(
+                new_geom(
+                    name=f"fixture_nail_shank{group}",
+                    type="cylinder",
+                    size=shank,
+                    group=group,
+                    contype="0",
+                    conaffinity="0",
+                    rgba=(0.6, 0.6, 0.65, 1),
+                    mass="0.01",
+                )
+            )
+            nail.append(
+                new_geom(
+                    name=f"fixture_nail_head{group}",
+                    type="cylinder",
+                    size=head,
+                    pos=(0, 0, s.nail_length / 2 + head[1]),
+                    group=group,
+                    rgba=(0.7, 0.7, 0.75, 1),
+                    mass="0.005",
+                    **extra,
+                )
+            )
+
+    def bind(self, model, part_bodies, gripper_geoms):
+        super().bind(model, part_bodies, gripper_geoms)
+        joint = self._id(mujoco.mjtObj.mjOBJ_JOINT, "fixture_nail_slide")
+        self._qpos = int(model.jnt_qposadr[joint])
+        self._dof = int(model.jnt_dofadr[joint])
+
+    def reset(self, data, rng):
+        data.qpos[self._qpos] = 0.0
+        data.qvel[self._dof] = 0.0
+
+    def measure(self, data):
+        return {"nail_depth": float(-data.qpos[self._qpos])}
+
+    def success(self, data):
+        return self.measure(data)["nail_depth"] >= self.spec.success_depth
+
+
+class BowlFixture(Fixture):
+    """A bowl fixed to the table with beans (small free spheres) in it.
+
+    Success: at least ``success_beans`` beans higher than the rim that rest on a part or on such a bean.
+    """
+
+    WALL_SEGMENTS = 16
+
+    def __init__(self, spec):
+        self.spec = spec
+
+    def add_to(self, worldbody, table_top):
+        s = self.spec
+        base = np.array([table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2]])
+        bowl = _body(worldbody, "fixture_bowl", base)
+        colour = (0.85, 0.85, 0.8, 1)
+        t = s.wall_thickness
+        geoms = [("bottom", "cylinder", (s.radius, t / 2), (0, 0, t / 2), (1, 0, 0, 0))]
+        arc = 2 * np.pi * s.radius / self.WALL_SEGMENTS
+        for k in range(self.WALL_SEGMENTS):
+            angle = 2 * np.pi * k / self.WALL_SEGMENTS
+            pos = (s.radius * np.cos(angle), s.radius * np.sin(angle), s.depth / 2)
+            quat = (np.cos(angle / 2), 0, 0, np.sin(angle / 2))
+            geoms.append((f"wall{k}", "box", (t / 2, 0.55 * arc, s.depth / 2), pos, quat))
+        for name, kind, size, pos, quat in geoms:
+            bowl.append(
+                new_geom(
+                    name=f"fixture_bowl_{name}",
+                    type=kind,
+                    size=size,
+                    pos=pos,
+                    quat=array_to_string(quat),
+                    group=0,
+                    rgba=colour,
+                )
+            )
+            bowl.append(
+                new_geom(
+                    name=f"fixture_bowl_{name}_v",
+                    type=kind,
+                    size=size,
+                    pos=pos,
+                    quat=array_to_string(quat),
+                    group=1,
+                    contype="0",
+                    conaffinity="0",
+                    rgba=colour,
+                )
+            )
+        self._bean_starts = self._bean_layout(base)
+        for k, start in enumerate(self._bean_starts):
+            bean = _body(worldbody, f"fixture_bean{k}", start)
+            bean.append(new_element("joint", name=f"fixture_bean{k}_joint", type="free", damping="0.0001"))
+            bean.append(
+                new_geom(
+                    name=f"fixture_bean{k}_g",
+                    type="sphere",
+                    size=(s.bean_radius,),
+                    group=0,
+                    rgba=(0.55, 0.3, 0.15, 1),
+                    mass=f"{s.bean_mass:.4g}",
+                    friction="0.8 0.005 0.0001",
+                )
+            )
+            bean.append(
+                new_geom(
+                    name=f"fixture_bean{k}_v",
+                    type="sphere",
+                    size=(s.bean_radius,),
+                    group=1,
+                    contype="0",
+                    conaffinity="0",
+                    rgba=(0.55, 0.3, 0.15, 1),
+                )
+            )
+        self._rim_z = base[2] + s.depth
+
+    def _bean_layout(self, base):
+        s = self.spec
+        spacing = 2.2 * s.bean_radius
+        usable = s.radius - s.wall_thickness - s.bean_radius
+        per_layer = [
+            (x, y)
+            for x in np.arange(-usable, usable + 1e-9, spacing)
+            for y in np.arange(-usable, usable + 1e-9, spacing)
+            if x * x + y * y <= usable * usable
+        ]
+        starts = []
+        for k in range(s.beans):
+            layer, index = divmod(k, len(per_layer))
+            x, y = per_layer[index]
+            z = s.wall_thickness + s.bean_radius * (1.1 + 2.2 * layer)
+            starts.append(base + np.array([x, y, z]))
+        return starts
+
+    def bind(self, model, part_bodies, gripper_geoms):
+        super().bind(model, part_bodies, gripper_geoms)
+        self._bean_bodies = [
+            self._id(mujoco.mjtObj.mjOBJ_BODY, f"fixture_bean{k}") for k in range(self.spec.beans)
+        ]
+        self._bean_qpos = [
+            int(model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, f"fixture_bean{k}_joint")])
+            for k in range(self.spec.beans)
+        ]
+
+    def reset(self, data, rng):
+        for start, adr in zip(self._bean_starts, self._bean_qpos, strict=True):
+            data.qpos[adr : adr + 7] = [*start, 1, 0, 0, 0]
+
+    def measure(self, data):
+        model = self._model
+        above = {b for b in self._bean_bodies if data.xpos[b, 2] > self._rim_z + LIFT_MARGIN}
+        touching: dict[int, set[int]] = {b: set() for b in above}
+        for contact in data.contact[: data.ncon]:
+            b1, b2 = int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])
+            if b1 in touching:
+                touching[b1].add(b2)
+            if b2 in touching:
+                touching[b2].add(b1)
+        carried = {b for b, others in touching.items() if others & self._part_bodies}
+        grew = True
+        while grew:  # beans resting on carried beans are carried too
+            more = {b for b, others in touching.items() if b not in carried and others & carried}
+            carried |= more
+            grew = bool(more)
+        return {"beans_carried": float(len(carried)), "beans_above_rim": float(len(above))}
+
+    def success(self, data):
+        return self.measure(data)["beans_carried"] >= self.spec.success_beans
+
+
+class LettuceFixture(Fixture):
+    """A thin, light piece of lettuce on the table.
+
+    Success: lifted at least ``success_height`` [m] above its resting height while it touches a part and
+    neither the table nor the gripper (so it rests on the tool, not in the fingers).
+    """
+
+    def __init__(self, spec):
+        self.spec = spec
+
+    def add_to(self, worldbody, table_top):
+        s = self.spec
+        half = np.asarray(s.size, dtype=float)
+        self._rest = np.array(
+            [table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2] + half[2]]
+        )
+        body = _body(worldbody, "fixture_lettuce", self._rest)
+        body.append(new_element("joint", name="fixture_lettuce_joint", type="free", damping="0.0005"))
+        colour = (0.35, 0.75, 0.25, 1)
+        body.append(
+            new_geom(
+                name="fixture_lettuce_g",
+                type="box",
+                size=half,
+                group=0,
+                rgba=colour,
+                mass=f"{s.mass:.4g}",
+                friction=array_to_string(s.friction),
+                condim="4",
+            )
+        )
+        body.append(
+            new_geom(
+                name="fixture_lettuce_v",
+                type="box",
+                size=half,
+                group=1,
+                contype="0",
+                conaffinity="0",
+                rgba=colour,
+            )
+        )
+
+    def bind(self, model, part_bodies, gripper_geoms):
+        super().bind(model, part_bodies, gripper_geoms)
+        self._body = self._id(mujoco.mjtObj.mjOBJ_BODY, "fixture_lettuce")
+        self._qpos = int(model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, "fixture_lettuce_joint")])
+        self._table_geoms = {
+            g
+            for g in range(model.ngeom)
+            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("table")
+        }
+
+    def reset(self, data, rng):
+        data.qpos[self._qpos : self._qpos + 7] = [*self._rest, 1, 0, 0, 0]
+
+    def measure(self, data):
+        model = self._model
+        on_part = on_table = in_gripper = False
+        for contact in data.contact[: data.ncon]:
+            g1, g2 = int(contact.geom1), int(contact.geom2)
+            b1, b2 = int(model.geom_bodyid[g1]), int(model.geom_bodyid[g2])
+            if self._body not in (b1, b2):
+                continue
+            other_geom, other_body = (g2, b2) if b1 == self._body else (g1, b1)
+            on_part |= other_body in self._part_bodies
+            on_table |= other_geom in self._table_geoms
+            in_gripper |= other_geom in self._gripper_geoms
+        height = float(data.xpos[self._body, 2] - self._rest[2])
+        resting = on_part and not on_table and not in_gripper
+        return {"lettuce_height": height, "lettuce_on_part": float(resting)}
+
+    def success(self, data):
+        measured = self.measure(data)
+        return measured["lettuce_on_part"] > 0 and measured["lettuce_height"] >= self.spec.success_height
+
+
+def make_fixture(spec) -> Fixture:
+    """The fixture for a scenario's ``[fixture]`` table."""
+    return {"nail": NailFixture, "bowl": BowlFixture, "lettuce": LettuceFixture}[spec.type](spec)
