@@ -57,7 +57,7 @@ def _step(model, data, system, n=1, push=None):
         mujoco.mj_step1(model, data)
         system.before_substep(data)
         if push is not None:
-            data.xfrc_applied[b, :3] += push
+            data.xfrc_applied[b, :3] = push
         mujoco.mj_step2(model, data)
         system.after_substep(model, data)
 

@@ -135,6 +135,38 @@ def test_opposite_magnets_engage_in_the_scene_and_like_poles_do_not(hammer):
     assert "engaged" in kinds
 
 
+def test_like_poles_refuse_in_the_scene():
+    env = _make("ToolConstructionSpatula", seed=0)
+    try:
+        env.reset()
+        like = next(
+            k
+            for k, p in enumerate(env.magnets.pairs)
+            if not p.opposite and {p.a.part, p.b.part} == {"B", "D"}
+        )
+        _place_mated(env, like)
+        for _ in range(5):
+            env.step(np.zeros(env.action_dim))
+        assert not env.magnets.engaged_mask().any()
+        assert [e.kind for e in env.magnets.events if e.pair == like] == ["refused"]
+    finally:
+        env.close()
+
+
+def test_works_under_gym_wrapper():
+    from robosuite.wrappers import GymWrapper
+
+    env = GymWrapper(_make("ToolConstructionHammer", seed=0))
+    try:
+        obs, _ = env.reset(seed=0)
+        assert obs.shape == env.observation_space.shape
+        obs, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        assert obs.shape == env.observation_space.shape and reward == 0.0 and not terminated
+        assert "magnet_events" in info and info["success"] is False
+    finally:
+        env.close()
+
+
 def test_nail_success_check_on_scripted_states(hammer):
     env = hammer
     env.reset()

@@ -81,14 +81,21 @@ class ToolConstructionEnv(ManipulationEnv):
         :class:`toolmacgyver.scenario.Scenario`.
     seed : int, optional
         Seeds the part placements: two environments with the same seed reset identically.
+    use_object_obs : bool
+        Observe the parts (``part_<id>_pos``, ``part_<id>_quat`` xyzw), the magnets (``magnets_engaged``,
+        ``magnet_loads`` [N]), the fixture (``fixture_state``) and the grasp (``part_grasped``).
     **kwargs
         robosuite's usual keyword arguments (``controller_configs``, ``control_freq``, ``has_renderer``,
         ``camera_names`` ...), with the defaults of :data:`DEFAULTS`.
     """
 
     default_scenario: ClassVar[str | None] = None
+    #: The reward is sparse, 1 on success (robosuite's GymWrapper reads the range from this).
+    reward_scale: float = 1.0
 
-    def __init__(self, robots, scenario=None, *, seed: int | None = None, **kwargs):
+    def __init__(
+        self, robots, scenario=None, *, seed: int | None = None, use_object_obs: bool = True, **kwargs
+    ):
         from ..scenario import Scenario, load_scenario
 
         scenario = scenario if scenario is not None else self.default_scenario
@@ -97,6 +104,7 @@ class ToolConstructionEnv(ManipulationEnv):
                 "ToolConstructionEnv needs scenario=NAME or PATH (e.g. 'hammer' or 'my_task.toml')"
             )
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.use_object_obs = use_object_obs
         self._source_dir = Path(self.scenario.source).parent if self.scenario.source else None
         self.table_full_size = tuple(self.scenario.table.size)
         self.table_friction = tuple(self.scenario.table.friction)
@@ -199,6 +207,8 @@ class ToolConstructionEnv(ManipulationEnv):
 
     def _setup_observables(self):
         observables = super()._setup_observables()
+        if not self.use_object_obs:
+            return observables
         modality = "object"
         sensors = []
         for pid, body in self.part_body_ids.items():

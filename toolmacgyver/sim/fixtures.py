@@ -258,8 +258,9 @@ class BowlFixture(Fixture):
         model = self._model
         above = {b for b in self._bean_bodies if data.xpos[b, 2] > self._rim_z + LIFT_MARGIN}
         touching: dict[int, set[int]] = {b: set() for b in above}
-        for contact in data.contact[: data.ncon]:
-            b1, b2 = int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])
+        bodies1 = model.geom_bodyid[data.contact.geom1[: data.ncon]]
+        bodies2 = model.geom_bodyid[data.contact.geom2[: data.ncon]]
+        for b1, b2 in zip(bodies1.tolist(), bodies2.tolist(), strict=True):
             if b1 in touching:
                 touching[b1].add(b2)
             if b2 in touching:
@@ -335,8 +336,8 @@ class LettuceFixture(Fixture):
     def measure(self, data):
         model = self._model
         on_part = on_table = in_gripper = False
-        for contact in data.contact[: data.ncon]:
-            g1, g2 = int(contact.geom1), int(contact.geom2)
+        geoms1, geoms2 = data.contact.geom1[: data.ncon].tolist(), data.contact.geom2[: data.ncon].tolist()
+        for g1, g2 in zip(geoms1, geoms2, strict=True):
             b1, b2 = int(model.geom_bodyid[g1]), int(model.geom_bodyid[g2])
             if self._body not in (b1, b2):
                 continue

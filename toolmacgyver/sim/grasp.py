@@ -41,6 +41,8 @@ class GraspAssist:
         }
         self._left = {ids(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in self.left_finger_geoms}
         self._right = {ids(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in self.right_finger_geoms}
+        self._left_array = np.array(sorted(self._left))
+        self._right_array = np.array(sorted(self._right))
         self._last_contact = 0.0
 
     def reset(self, data: mujoco.MjData) -> None:
@@ -66,14 +68,14 @@ class GraspAssist:
         if self.held is not None and not closing:
             self._release(data, "opened")
             return
+        if self.held is None and not closing:
+            return
         touched = self._touched(model, data)
         if self.held is not None:
             if touched.get(self._parts[self.held], set()) == {"left", "right"}:
                 self._last_contact = float(data.time)
             elif data.time - self._last_contact > CONTACT_GRACE:
                 self._release(data, "lost contact")
-            return
-        if not closing:
             return
         for part, body in self._parts.items():
             if touched.get(body, set()) == {"left", "right"}:

@@ -94,6 +94,8 @@ class MagnetSystem:
         self._body_b = model.site_bodyid[self._site_b] if self.pairs else np.zeros(0, int)
         self._eq = np.array([name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, p.weld) for p in self.pairs], int)
         self._cos_capture = np.cos(np.radians(self.capture_angle_deg))
+        self._like = np.array([k for k, p in enumerate(self.pairs) if not p.opposite], dtype=int)
+        self._pushed_bodies = np.unique(np.concatenate([self._body_a[self._like], self._body_b[self._like]]))
 
     def reset(self, data: mujoco.MjData) -> None:
         """All welds off, no events (the model's ``eq_active0`` is off for every magnet weld)."""
@@ -110,7 +112,7 @@ class MagnetSystem:
     def loads(self, data: mujoco.MjData) -> np.ndarray:
         """The current pull-off-equivalent load [N] of every pair (0 where not engaged)."""
         loads = np.zeros(len(self.pairs))
-        if not self.pairs or data.nefc == 0:
+        if data.nefc == 0 or not any(p.state == "engaged" for p in self.pairs):
             return loads
         efc_type, efc_id = data.efc_type[: data.nefc], data.efc_id[: data.nefc]
         is_equality = efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
@@ -139,15 +141,16 @@ class MagnetSystem:
 
     def before_substep(self, data: mujoco.MjData) -> None:
         """Apply like-pole repulsion through ``xfrc_applied`` (call after ``mj_step1``, before ``mj_step2``)."""
-        if not self.pairs:
+        if self._like.size == 0:
             return
-        bodies = np.unique(np.concatenate([self._body_a, self._body_b]))
-        data.xfrc_applied[bodies] = 0.0
-        pa, pb, za, _, distance, _ = self._geometry(data)
+        data.xfrc_applied[self._pushed_bodies] = 0.0
+        pa, pb = data.site_xpos[self._site_a], data.site_xpos[self._site_b]
+        za = data.site_xmat[self._site_a].reshape(-1, 3, 3)[:, :, 2]
         reach = REPULSION_RANGE_FACTOR * self.capture_distance
-        for k, pair in enumerate(self.pairs):
-            if pair.opposite or distance[k] > reach or pair.state == "engaged":
-                continue
+        distance = np.full(len(self.pairs), np.inf)
+        distance[self._like] = np.linalg.norm(pa[self._like] - pb[self._like], axis=1)
+        for k in np.flatnonzero(distance <= reach):
+            pair = self.pairs[k]
             # Repulsion falls off as the square of the gap, capped at the rated strength at contact.
             gap = max(distance[k], 0.25 * self.capture_distance)
             magnitude = pair.strength * min(1.0, (0.25 * self.capture_distance / gap) ** 2)
