@@ -160,7 +160,7 @@ def test_works_under_gym_wrapper():
     try:
         obs, _ = env.reset(seed=0)
         assert obs.shape == env.observation_space.shape
-        obs, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        obs, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
         assert obs.shape == env.observation_space.shape and reward == 0.0 and not terminated
         assert "magnet_events" in info and info["success"] is False
     finally:
