@@ -69,13 +69,14 @@ def _site_gap_and_angle(model, data):
     return gap, np.degrees(np.arccos(np.clip(-za @ zb, -1, 1)))
 
 
-def test_opposite_poles_engage_and_mate():
-    model, data, system = _scene("S", gap=0.008)
-    _step(model, data, system, 200)
+def test_opposite_poles_engage_seat_softly_and_mate():
+    model, data, system = _scene("S", gap=0.008, strength=3.0)
+    _step(model, data, system, 600)  # seating takes up to SEATING_TIMEOUT = 1 s
     assert [e.kind for e in system.events] == ["engaged"]
     assert system.engaged_mask().tolist() == [True]
     gap, angle = _site_gap_and_angle(model, data)
     assert gap < MATED_GAP_TOL and angle < MATED_ANGLE_TOL
+    assert system.pairs[0].seated and system.pairs[0].peak_load < 3.0  # seating never loaded it near breaking
 
 
 def test_out_of_range_magnets_do_not_engage():
@@ -98,7 +99,7 @@ def test_like_poles_refuse_and_push_apart():
 def test_weld_breaks_above_rated_strength_and_holds_below(pull, breaks):
     strength = 5.0
     model, data, system = _scene("S", gap=0.005, strength=strength)
-    _step(model, data, system, 200)  # engage and settle
+    _step(model, data, system, 600)  # engage and seat
     assert system.engaged_mask().all()
     # Pull B straight away from A along the magnet axis (through the magnet point: no torque).
     _step(model, data, system, 300, push=np.array([pull, 0.0, 0.0]))
@@ -113,7 +114,7 @@ def test_weld_breaks_above_rated_strength_and_holds_below(pull, breaks):
 
 def test_load_counts_torque_through_the_magnet_radius():
     model, data, system = _scene("S", gap=0.005, strength=1000.0)
-    _step(model, data, system, 200)
+    _step(model, data, system, 600)
     # A sideways push at B's centre (2 cm from the joint) loads the weld with a force and a bending moment.
     _step(model, data, system, 50, push=np.array([0.0, 1.0, 0.0]))
     load = system.loads(data)[0]

@@ -370,8 +370,8 @@ def test_other_field_checks(where, change, field, fragment):
 
 def test_beans_must_fit_in_the_bowl():
     data = load_scenario("spoon").to_dict()
-    data["fixture"]["beans"] = 400
-    with pytest.raises(ScenarioError, match=r"fixture\.beans: 400 beans .* do not fit"):
+    data["fixture"]["beans"] = 4000
+    with pytest.raises(ScenarioError, match=r"fixture\.beans: 4000 beans .* do not fit"):
         Scenario.from_dict(data)
 
 

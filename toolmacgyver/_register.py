@@ -12,11 +12,13 @@ import importlib.abc
 import importlib.util
 import sys
 
-_ENV_MODULE = "toolmacgyver.sim.env"
+#: Defining these registers the environments and the MINK_ARM_IK composite controller with robosuite.
+_MODULES = ("toolmacgyver.sim.env", "toolmacgyver.control.controller")
 
 
 def _define_environments() -> None:
-    importlib.import_module(_ENV_MODULE)
+    for module in _MODULES:
+        importlib.import_module(module)
 
 
 class _AfterRobosuiteImport(importlib.abc.MetaPathFinder):

@@ -193,14 +193,17 @@ class BowlFixture:
 
 @dataclass(frozen=True, kw_only=True)
 class LettuceFixture:
-    """Spatula test: a flat piece of lettuce (a box of half extents ``size`` [m], ``mass`` [kg], MuJoCo
-    ``friction``) on the table. Success: lifted at least ``success_height`` [m], resting on the tool."""
+    """Spatula test: a piece of lettuce (a leaf of half extents ``size`` [m], ``mass`` [kg], MuJoCo
+    ``friction``) on the table, resting on its central rib (a cylinder of radius ``rib_radius`` [m] along its
+    y axis), so its edges stand clear of the table as a real leaf's do and a blade can slide under them.
+    Success: lifted at least ``success_height`` [m], resting on the tool."""
 
     position: tuple[float, float]
     type: Literal["lettuce"] = "lettuce"
-    size: tuple[float, float, float] = (0.04, 0.05, 0.003)
+    size: tuple[float, float, float] = (0.04, 0.05, 0.0015)
     mass: float = 0.01
     friction: tuple[float, float, float] = DEFAULT_FRICTION
+    rib_radius: float = 0.004
     success_height: float = 0.05
 
     def __post_init__(self) -> None:
@@ -209,6 +212,7 @@ class LettuceFixture:
         _set(self, "size", check.vector(self.size, "size", 3, gt=0.0))
         _set(self, "mass", check.real(self.mass, "mass", gt=0.0))
         _set(self, "friction", check.vector(self.friction, "friction", 3, ge=0.0))
+        _set(self, "rib_radius", check.real(self.rib_radius, "rib_radius", ge=0.0))
         _set(self, "success_height", check.real(self.success_height, "success_height", gt=0.0))
 
     def footprint(self) -> tuple[np.ndarray, np.ndarray]:
@@ -223,6 +227,7 @@ class LettuceFixture:
             "size": list(self.size),
             "mass": self.mass,
             "friction": list(self.friction),
+            "rib_radius": self.rib_radius,
             "success_height": self.success_height,
         }
 

@@ -32,3 +32,4 @@ from .scene_plane import Plane as Plane
 from .scene_plane import PlaneFit as PlaneFit
 from .scene_plane import fit_plane_ransac as fit_plane_ransac
 from .scene_plane import remove_plane as remove_plane
+from .scene_support import complete_on_support as complete_on_support

@@ -25,13 +25,14 @@ from robosuite.utils.observables import Observable, sensor
 from ..errors import InputError
 from .fixtures import make_fixture
 from .grasp import GraspAssist
+from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
 from .magnets import Magnet, MagnetPair, MagnetSystem
 from .parts import PartObject
 
 #: Gap left under a part when it is placed on the table [m]; it settles in the first steps.
 PLACEMENT_DROP = 0.002
-#: Solver parameters of the magnet welds: a stiff but not instantaneous snap (time constant 20 ms).
-WELD_SOLREF = "0.02 1"
+#: Solver parameters of the welds (magnets seat softer first, see toolmacgyver.sim.magnets).
+WELD_SOLREF = " ".join(f"{v:g}" for v in WELD_SOLREF_VALUES)
 WELD_SOLIMP = "0.9 0.95 0.001"
 
 #: What the tool-construction environments change from robosuite's defaults: no camera observations and no
@@ -113,6 +114,8 @@ class ToolConstructionEnv(ManipulationEnv):
         self.magnets = self._build_magnet_system()
         self.magnet_events_this_step: list = []
         self._cameras: dict = {}
+        #: Called as ``callback(env, info)`` after every ``step`` (recorders, progress displays).
+        self.step_callbacks: list = []
         options = {**DEFAULTS, **kwargs}
         super().__init__(robots=robots, seed=seed, **options)
 
@@ -291,6 +294,8 @@ class ToolConstructionEnv(ManipulationEnv):
         observations, reward, done, info = super().step(action)
         info["magnet_events"] = list(self.magnet_events_this_step)
         info["success"] = self._check_success()
+        for callback in self.step_callbacks:
+            callback(self, info)
         return observations, reward, done, info
 
     # -- task ----------------------------------------------------------------------------------------------

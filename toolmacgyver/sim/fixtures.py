@@ -278,7 +278,7 @@ class BowlFixture(Fixture):
 
 
 class LettuceFixture(Fixture):
-    """A thin, light piece of lettuce on the table.
+    """A light lettuce leaf on the table, resting on its central rib so that its edges stand clear of it.
 
     Success: lifted at least ``success_height`` [m] above its resting height while it touches a part and
     neither the table nor the gripper (so it rests on the tool, not in the fingers).
@@ -290,35 +290,56 @@ class LettuceFixture(Fixture):
     def add_to(self, worldbody, table_top):
         s = self.spec
         half = np.asarray(s.size, dtype=float)
+        rib = float(s.rib_radius)
+        # The body origin is the leaf's centre; the rib hangs below it along the leaf's y axis.
         self._rest = np.array(
-            [table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2] + half[2]]
+            [table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2] + 2 * rib + half[2]]
         )
         body = _body(worldbody, "fixture_lettuce", self._rest)
         body.append(new_element("joint", name="fixture_lettuce_joint", type="free", damping="0.0005"))
         colour = (0.35, 0.75, 0.25, 1)
-        body.append(
-            new_geom(
-                name="fixture_lettuce_g",
-                type="box",
-                size=half,
-                group=0,
-                rgba=colour,
-                mass=f"{s.mass:.4g}",
-                friction=array_to_string(s.friction),
-                condim="4",
+        leaf_mass = s.mass * (0.85 if rib > 0 else 1.0)
+        shapes = [("leaf", "box", half, (0.0, 0.0, 0.0), (1, 0, 0, 0), leaf_mass)]
+        if rib > 0:
+            quat_y = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # cylinder axis z -> y
+            shapes.append(
+                (
+                    "rib",
+                    "cylinder",
+                    (rib, 0.9 * half[1]),
+                    (0.0, 0.0, -half[2] - rib),
+                    quat_y,
+                    s.mass - leaf_mass,
+                )
             )
-        )
-        body.append(
-            new_geom(
-                name="fixture_lettuce_v",
-                type="box",
-                size=half,
-                group=1,
-                contype="0",
-                conaffinity="0",
-                rgba=colour,
+        for name, kind, size, pos, quat, mass in shapes:
+            body.append(
+                new_geom(
+                    name=f"fixture_lettuce_{name}",
+                    type=kind,
+                    size=size,
+                    pos=pos,
+                    quat=array_to_string(quat),
+                    group=0,
+                    rgba=colour,
+                    mass=f"{mass:.4g}",
+                    friction=array_to_string(s.friction),
+                    condim="4",
+                )
             )
-        )
+            body.append(
+                new_geom(
+                    name=f"fixture_lettuce_{name}_v",
+                    type=kind,
+                    size=size,
+                    pos=pos,
+                    quat=array_to_string(quat),
+                    group=1,
+                    contype="0",
+                    conaffinity="0",
+                    rgba=colour,
+                )
+            )
 
     def bind(self, model, part_bodies, gripper_geoms):
         super().bind(model, part_bodies, gripper_geoms)

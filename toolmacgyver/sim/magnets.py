@@ -27,6 +27,15 @@ import numpy as np
 MAGNET_RADIUS = 0.01
 #: Like poles closer than this multiple of the capture distance push each other apart.
 REPULSION_RANGE_FACTOR = 3.0
+#: Solver reference (time constant [s], damping ratio) of an engaged weld once the magnets are seated ...
+WELD_SOLREF = (0.02, 1.0)
+#: ... and while they are still closing the gap: a soft pull, as a magnet's force grows gently as the gap
+#: closes. A stiff weld snapping a 1.5 cm gap shut in 20 ms loaded the joint with 14-28 N, breaking 8 N
+#: magnets before they ever held (measured with both robots).
+SEATING_SOLREF = (0.15, 1.0)
+#: The magnets count as seated when this close [m], or after this long [s] engaged.
+SEATED_DISTANCE = 0.001
+SEATING_TIMEOUT = 1.0
 
 EventKind = Literal["engaged", "refused", "broke"]
 
@@ -65,6 +74,8 @@ class MagnetPair:
     weld: str
     state: Literal["idle", "engaged", "refusing"] = "idle"
     peak_load: float = 0.0
+    seated: bool = False
+    engaged_at: float = 0.0
 
     @property
     def opposite(self) -> bool:
@@ -100,8 +111,9 @@ class MagnetSystem:
     def reset(self, data: mujoco.MjData) -> None:
         """All welds off, no events (the model's ``eq_active0`` is off for every magnet weld)."""
         for pair, eq in zip(self.pairs, self._eq, strict=True):
-            pair.state, pair.peak_load = "idle", 0.0
+            pair.state, pair.peak_load, pair.seated = "idle", 0.0, False
             data.eq_active[eq] = 0
+            self._model.eq_solref[eq] = WELD_SOLREF
         self.events.clear()
 
     # -- queries -----------------------------------------------------------------------------------------
@@ -173,15 +185,20 @@ class MagnetSystem:
         for k, pair in enumerate(self.pairs):
             event = None
             if pair.state == "engaged":
+                if not pair.seated and (
+                    distance[k] < SEATED_DISTANCE or data.time - pair.engaged_at > SEATING_TIMEOUT
+                ):
+                    model.eq_solref[self._eq[k]] = WELD_SOLREF
+                    pair.seated = True
                 pair.peak_load = max(pair.peak_load, loads[k])
                 if loads[k] > pair.strength:
                     data.eq_active[self._eq[k]] = 0
-                    pair.state = "idle"
+                    pair.state, pair.seated = "idle", False
                     event = "broke"
                     welded_parts.discard(frozenset((pair.a.part, pair.b.part)))
             elif captured[k] and pair.opposite and frozenset((pair.a.part, pair.b.part)) not in welded_parts:
                 self._engage(model, data, k)
-                pair.state = "engaged"
+                pair.state, pair.seated, pair.engaged_at = "engaged", False, float(data.time)
                 event = "engaged"
                 welded_parts.add(frozenset((pair.a.part, pair.b.part)))
             elif captured[k] and not pair.opposite and pair.state == "idle":
@@ -228,6 +245,7 @@ class MagnetSystem:
         model.eq_data[eq, 3:6] = model.site_pos[site_a]
         model.eq_data[eq, 6:10] = relative
         model.eq_data[eq, 10] = 1.0  # torquescale
+        model.eq_solref[eq] = SEATING_SOLREF
         data.eq_active[eq] = 1
 
 

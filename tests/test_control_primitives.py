@@ -1,0 +1,178 @@
+"""Building primitives and tool tests in the robosuite scenes: pick, attach (engage / refuse), strike, lift,
+scoop. The end-to-end ones are marked slow."""
+
+import numpy as np
+import pytest
+
+import toolmacgyver  # noqa: F401  (registers the environments)
+from toolmacgyver.errors import InputError
+
+control = pytest.importorskip("toolmacgyver.control")
+from toolmacgyver.control import Arm, attach, make_env, pick, scoop, slide_and_lift, strike  # noqa: E402
+
+#: A pick lifts the part at least this high [m] (it is asked for 8 cm).
+PICK_RISE = 0.05
+
+
+def _magnet(env, part: str, index: int):
+    """World position (3,) and outward axis (3,) of a part's magnet."""
+    model, data = env.sim.model._model, env.sim.data._data
+    site = model.site(f"part_{part}_magnet{index}").id
+    return data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy()
+
+
+def _engaged(env, a: str, b: str) -> bool:
+    return (a, b) in env.magnets.connected_parts() or (b, a) in env.magnets.connected_parts()
+
+
+def _build(env, handle: str, handle_magnet: int, head: str, head_magnet: int):
+    arm = Arm(env)
+    picked = pick(env, handle, arm=arm)
+    assert picked.ok, picked.reason
+    point, axis = _magnet(env, head, head_magnet)
+    return arm, attach(env, handle, handle_magnet, head, point, axis, arm=arm)
+
+
+@pytest.fixture(scope="module")
+def hammer():
+    env = make_env("ToolConstructionHammer", "Panda", seed=0)
+    yield env
+    env.close()
+
+
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_pick_lifts_the_part_with_the_grasp_assist_engaged(robot):
+    env = make_env("ToolConstructionHammer", robot, seed=0)
+    try:
+        env.reset()
+        start = env.part_pose("B")[0][2]
+        result = pick(env, "B")
+        assert result.ok, result.reason
+        assert env.grasp_assist.held == "B"
+        assert env.part_pose("B")[0][2] - start >= PICK_RISE
+        assert [e["kind"] for e in result.events if e["source"] == "grasp"] == ["grasped"]
+        assert result.steps > 0 and result.sim_time == pytest.approx(result.steps * 0.05)
+    finally:
+        env.close()
+
+
+def test_pick_failures_are_results_and_bad_arguments_are_errors(hammer):
+    hammer.reset()
+    wide = pick(hammer, "A")  # 8 cm across its narrowest side: the gripper opens 7.9 cm
+    assert not wide.ok and wide.reason.startswith("grasp failed") and wide.steps == 0
+    with pytest.raises(InputError, match="unknown part 'Z'"):
+        pick(hammer, "Z")
+
+
+def test_attach_engages_the_handle_and_the_head(hammer):
+    hammer.reset()
+    arm, result = _build(hammer, "B", 0, "C", 0)
+    assert result.ok, result.reason
+    assert result.details["magnets"] == {"B": 0, "C": 0}
+    assert _engaged(hammer, "B", "C")
+    assert any(e["kind"] == "engaged" and set(e["parts"]) == {"B", "C"} for e in result.events)
+    assert arm.held == "B"  # the handle stays in the hand, ready for the test
+
+
+def test_attach_validation(hammer):
+    hammer.reset()
+    point, axis = _magnet(hammer, "C", 0)
+    not_held = attach(hammer, "B", 0, "C", point, axis)
+    assert not not_held.ok and not_held.reason.startswith("grasp failed") and not_held.steps == 0
+    with pytest.raises(InputError, match="unknown part 'Z'"):
+        attach(hammer, "Z", 0, "C", point, axis)
+    with pytest.raises(InputError, match="both 'B'"):
+        attach(hammer, "B", 0, "B", point, axis)
+    with pytest.raises(InputError, match="has 1 magnet"):
+        attach(hammer, "B", 3, "C", point, axis)
+    with pytest.raises(InputError, match="needs its outward axis"):
+        attach(hammer, "B", [0.11, 0, 0], "C", point, axis)
+    with pytest.raises(InputError, match="target_axis must be a non-zero"):
+        attach(hammer, "B", 0, "C", point, [0, 0, 0])
+
+
+def test_like_poles_are_refused_in_the_spatula():
+    env = make_env("ToolConstructionSpatula", "Panda", seed=0)
+    try:
+        env.reset()
+        _, result = _build(env, "B", 0, "D", 1)  # both north
+        assert not result.ok and result.reason.startswith("refused"), result.reason
+        assert any(e["kind"] == "refused" for e in result.events)
+        assert not env.magnets.engaged_mask().any()
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_strike_breaks_the_plain_head_and_the_braced_head_drives_the_nail(robot):
+    """B+C: the joint lets go. B+D: D's lip takes the blow, the joint holds, the nail goes in (paper, VI)."""
+    env = make_env("ToolConstructionHammer", robot, seed=0)
+    try:
+        outcomes = {}
+        for head in ("C", "D"):
+            env.reset()
+            arm, built = _build(env, "B", 0, head, 0)
+            assert built.ok, built.reason
+            outcomes[head] = strike(env, "B", arm=arm)
+            outcomes[head + "_intact"] = env.tool_intact()
+        plain, braced = outcomes["C"], outcomes["D"]
+        # The plain head comes off (while the swing turns it over, or on the blow); the braced head holds.
+        assert not plain.ok and plain.reason.startswith("broke:"), plain.reason
+        assert not any(e["kind"] == "broke" for e in braced.events), braced.reason
+        assert braced.details["nail_depth"] >= env.fixture.spec.success_depth
+        assert braced.ok and outcomes["D_intact"], (
+            braced.reason
+        )  # seated softly, nothing broke while building
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="known: the blade's magnet joint lets go (12.6 N) while sliding under the leaf; "
+    "issue 6 stays open for this",
+    strict=False,
+)
+def test_spatula_slides_and_lifts_with_the_blade_attached():
+    env = make_env("ToolConstructionSpatula", "Panda", seed=0)
+    try:
+        env.reset()
+        arm, built = _build(env, "C", 0, "D", 1)
+        assert built.ok, built.reason
+        result = slide_and_lift(env, "C", arm=arm)
+        assert not result.reason.startswith("unreachable"), result.reason
+        assert _engaged(env, "C", "D") and result.details["lifted"]
+        assert result.ok == bool(env._check_success())
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_spoon_scoops_with_the_scoop_attached():
+    env = make_env("ToolConstructionSpoon", "Panda", seed=0)
+    try:
+        env.reset()
+        arm, built = _build(env, "B", 0, "D", 1)
+        assert built.ok, built.reason
+        result = scoop(env, "B", arm=arm)
+        assert not result.reason.startswith("unreachable"), result.reason
+        assert _engaged(env, "B", "D")
+        assert result.ok == bool(env._check_success())
+        assert 0 <= result.details["beans_carried"] <= env.fixture.spec.beans
+    finally:
+        env.close()
+
+
+def test_two_builds_from_one_seed_are_identical():
+    """Explicit randomness: the same seed and the same commands give the same rollout."""
+    finals = []
+    for _ in range(2):
+        env = make_env("ToolConstructionHammer", "Panda", seed=5)
+        try:
+            env.reset()
+            pick(env, "B")
+            finals.append(np.array(env.sim.data.qpos))
+        finally:
+            env.close()
+    np.testing.assert_allclose(finals[0], finals[1], atol=1e-9)

@@ -1,0 +1,85 @@
+"""Arm control for tool construction: mink IK, the ``MINK_ARM_IK`` robosuite controller, motions, building
+primitives and the tool tests.
+
+Importing this package registers the ``MINK_ARM_IK`` composite controller with robosuite::
+
+    from toolmacgyver.control import make_env, pick, attach, strike
+    env = make_env("ToolConstructionHammer", "Panda", seed=0)   # robosuite.make with MINK_ARM_IK
+    env.reset()
+    pick(env, "B")                                               # -> MotionResult(ok, reason, ...)
+
+Every motion returns a :class:`MotionResult`; physical failures (unreachable, refused, broke ...) are
+``ok=False`` with a reason, never exceptions.
+"""
+
+from .attaching import attach as attach
+from .attaching import held_attachment as held_attachment
+from .controller import CONTROLLER_DIR as CONTROLLER_DIR
+from .controller import CONTROLLER_NAME as CONTROLLER_NAME
+from .controller import MinkArmIK as MinkArmIK
+from .controller import MinkSettings as MinkSettings
+from .controller import controller_config_path as controller_config_path
+from .controller import load_controller_config as load_controller_config
+from .grasping import GraspPlan as GraspPlan
+from .grasping import GripperGeometry as GripperGeometry
+from .grasping import gripper_geometry as gripper_geometry
+from .grasping import plan_grasp as plan_grasp
+from .hammering import strike as strike
+from .ik import ArmIK as ArmIK
+from .ik import IKOptions as IKOptions
+from .ik import IKResult as IKResult
+from .lifting import slide_and_lift as slide_and_lift
+from .motions import Arm as Arm
+from .motions import MotionResult as MotionResult
+from .motions import close_gripper as close_gripper
+from .motions import make_env as make_env
+from .motions import move_to as move_to
+from .motions import open_gripper as open_gripper
+from .motions import plan_path as plan_path
+from .motions import waypoints as waypoints
+from .pose import Pose as Pose
+from .pose import frame_from_axes as frame_from_axes
+from .primitives import far_end as far_end
+from .primitives import free_end as free_end
+from .primitives import pick as pick
+from .primitives import pick_tool as pick_tool
+from .primitives import release as release
+from .primitives import tool_parts as tool_parts
+from .scooping import scoop as scoop
+
+__all__ = [
+    "CONTROLLER_DIR",
+    "CONTROLLER_NAME",
+    "Arm",
+    "ArmIK",
+    "GraspPlan",
+    "GripperGeometry",
+    "IKOptions",
+    "IKResult",
+    "MinkArmIK",
+    "MinkSettings",
+    "MotionResult",
+    "Pose",
+    "attach",
+    "close_gripper",
+    "controller_config_path",
+    "far_end",
+    "frame_from_axes",
+    "free_end",
+    "gripper_geometry",
+    "held_attachment",
+    "load_controller_config",
+    "make_env",
+    "move_to",
+    "open_gripper",
+    "pick",
+    "pick_tool",
+    "plan_grasp",
+    "plan_path",
+    "release",
+    "scoop",
+    "slide_and_lift",
+    "strike",
+    "tool_parts",
+    "waypoints",
+]

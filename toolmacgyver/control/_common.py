@@ -1,0 +1,47 @@
+"""Small helpers the primitives share: argument checks, part poses, and stage bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import InputError
+from .motions import Arm, MotionResult
+from .pose import Pose
+
+#: Speed of the last, slow part of an approach [m/s] (descending onto a part, closing in on a magnet).
+SLOW_SPEED = 0.06
+
+
+def _arm(env, arm: Arm | None) -> Arm:
+    return arm if arm is not None else Arm(env)
+
+
+def _stage(record, name: str, result: MotionResult, stages: list) -> MotionResult | None:
+    """Append a stage; on failure, the primitive's failed result (the stage's reason, prefixed)."""
+    stages.append({"stage": name, "ok": result.ok, "reason": result.reason, "steps": result.steps})
+    if result.ok:
+        return None
+    return record.result(False, f"{result.reason} (during {name})", stages=stages, **dict(result.details))
+
+
+def _unit(vector: ArrayLike, what: str) -> np.ndarray:
+    v = np.asarray(vector, dtype=float).reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-9:
+        raise InputError(f"{what} must be a non-zero finite 3-vector, got {vector!r}")
+    return v / np.linalg.norm(v)
+
+
+def _point(value: ArrayLike, what: str) -> np.ndarray:
+    p = np.asarray(value, dtype=float).reshape(-1)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise InputError(f"{what} must be a finite point (3,) [m], got {value!r}")
+    return p
+
+
+def _part_pose(env, part_id: str) -> Pose:
+    position, quat = env.part_pose(part_id)
+    return Pose(position, quat)
+
+
+# -- the assembled tool ------------------------------------------------------------------------------------

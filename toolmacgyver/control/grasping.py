@@ -1,0 +1,230 @@
+"""Where to grasp a part: across its narrowest horizontal extent, from above, at a point along its length.
+
+The gripper's geometry (how wide it opens, how far the fingertips reach past the grip site) is measured from
+the MuJoCo model, so the same code serves the Panda and the Sawyer grippers. Fingers close along the grip
+site's x axis; its z axis is the approach direction.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import trimesh
+from numpy.typing import ArrayLike
+
+from ..errors import InputError
+from .pose import Pose, frame_from_axes
+
+#: Room left on each side of a part between it and the open fingers [m].
+FINGER_CLEARANCE = 0.006
+#: The fingertips stay this far above the table [m].
+TABLE_CLEARANCE = 0.003
+#: Half length [m] of the slab of a part around the grasp point whose cross-section the fingers close on.
+SECTION_HALF_LENGTH = 0.012
+#: Tilts [deg] of the approach about the closing axis that are tried, in this order (a part close to the
+#: robot's base is out of reach of a vertical grasp).
+TILTS_DEG = (0.0, 25.0, -25.0, 45.0, -45.0)
+#: Half the width of a finger across its closing direction [m] (how far a tilted finger reaches down).
+FINGER_HALF_WIDTH = 0.01
+#: Surface samples of a part used to find its cross-section under the fingers.
+SECTION_SAMPLES = 4000
+#: The pre-grasp pose is this far above the top of the part [m].
+APPROACH_HEIGHT = 0.06
+
+
+@dataclass(frozen=True)
+class GripperGeometry:
+    """Measured from the model, in the grip-site frame [m].
+
+    ``open_width`` / ``closed_width``: gap between the finger pads fully open / closed; ``tip_extent``: how far
+    the fingers reach beyond the site along its z (approach) axis; ``pad_length``: the pads' extent along z.
+    """
+
+    open_width: float
+    closed_width: float
+    tip_extent: float
+    pad_length: float
+
+
+def gripper_geometry(env) -> GripperGeometry:
+    """The geometry of the environment's gripper (computed in a scratch ``MjData``, nothing is moved)."""
+    model = env.sim.model._model
+    gripper = env._gripper_model()
+    robot = env.robots[0]
+    arm = robot.arms[0]
+    site = robot.eef_site_id[arm]
+    pads = {
+        side: [model.geom(g).id for g in gripper.important_geoms[f"{side}_fingerpad"]]
+        for side in ("left", "right")
+    }
+    fingers = [
+        model.geom(g).id for side in ("left", "right") for g in gripper.important_geoms[f"{side}_finger"]
+    ]
+    joints = [model.joint(j).id for j in gripper.joints]
+    data = mujoco.MjData(model)
+    gaps, tip = [], -np.inf
+    pad_z = (np.inf, -np.inf)
+    for ends in itertools.product((0, 1), repeat=len(joints)):  # every finger at either end of its range
+        data.qpos[:] = model.qpos0
+        for j, end in zip(joints, ends, strict=True):
+            data.qpos[model.jnt_qposadr[j]] = model.jnt_range[j, end]
+        mujoco.mj_kinematics(model, data)
+        rotation, origin = data.site_xmat[site].reshape(3, 3), data.site_xpos[site]
+        inner = {}
+        for side, ids in pads.items():
+            corners = np.vstack([_corners(model, data, g) for g in ids])
+            local = (corners - origin) @ rotation
+            inner[side] = (local[:, 0].min(), local[:, 0].max())
+            pad_z = (min(pad_z[0], local[:, 2].min()), max(pad_z[1], local[:, 2].max()))
+        left, right = sorted(inner.values())
+        gaps.append(right[0] - left[1])
+        for g in fingers:
+            tip = max(tip, float(((_corners(model, data, g) - origin) @ rotation)[:, 2].max()))
+    return GripperGeometry(
+        open_width=float(max(gaps)),
+        closed_width=float(max(min(gaps), 0.0)),
+        tip_extent=float(tip),
+        pad_length=float(pad_z[1] - pad_z[0]),
+    )
+
+
+def _corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray:
+    """World coordinates (8, 3) of the corners of a geom's local bounding box."""
+    center, half = model.geom_aabb[geom, :3], model.geom_aabb[geom, 3:]
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    local = center + signs * half
+    return local @ data.geom_xmat[geom].reshape(3, 3).T + data.geom_xpos[geom]
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    """Top-down grasps of ``part``, best first: ``options`` are (grip-site pose, approach pose) pairs that
+    close the fingers across the part's narrowest horizontal extent, tilted about the closing axis by the
+    angles of :data:`TILTS_DEG`. ``width`` [m] is the part between the fingers. ``ok`` is False (with a
+    ``reason``) when the part cannot be grasped at all."""
+
+    part: str
+    ok: bool
+    reason: str
+    options: tuple[tuple[Pose, Pose], ...] = ()
+    width: float = 0.0
+    height: float = 0.0
+
+    @property
+    def pose(self) -> Pose | None:
+        return self.options[0][0] if self.options else None
+
+    @property
+    def approach(self) -> Pose | None:
+        return self.options[0][1] if self.options else None
+
+
+def part_world_mesh(env, part_id: str) -> trimesh.Trimesh:
+    """The part's surface mesh in world coordinates at its current pose."""
+    if part_id not in env.parts:
+        raise InputError(f"unknown part {part_id!r}; the scene has: {', '.join(env.parts)}")
+    position, quat = env.part_pose(part_id)
+    transform = np.eye(4)
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, quat)
+    transform[:3, :3], transform[:3, 3] = rotation.reshape(3, 3), position
+    mesh = env.parts[part_id].mesh.copy()
+    mesh.apply_transform(transform)
+    return mesh
+
+
+def plan_grasp(
+    env,
+    part_id: str,
+    *,
+    near: ArrayLike | None = None,
+    current: Pose | None = None,
+    geometry: GripperGeometry | None = None,
+) -> GraspPlan:
+    """Grasps from above across the part's narrowest horizontal extent, at the point of its length nearest
+    ``near`` (3,) [m, world] (default: its middle).
+
+    The fingers close along the footprint's minor principal axis; the site sits at mid-height of the part's
+    cross-section, raised if the fingertips would touch the table. Options are ordered by tilt (vertical
+    first), then by how little the hand must turn from ``current`` (the gripper's present pose).
+    """
+    geometry = geometry or gripper_geometry(env)
+    mesh = part_world_mesh(env, part_id)
+    vertices = np.asarray(mesh.vertices)
+    centre = vertices[:, :2].mean(axis=0)
+    _, vectors = np.linalg.eigh(np.cov((vertices[:, :2] - centre).T))
+    major = np.array([*vectors[:, 1], 0.0])
+    minor = np.array([*vectors[:, 0], 0.0])
+    along = (vertices[:, :2] - centre) @ major[:2]
+    margin = SECTION_HALF_LENGTH
+    if near is None:
+        s = 0.5 * (along.min() + along.max())
+    else:
+        point = np.asarray(near, dtype=float).reshape(-1)
+        if point.shape != (3,) or not np.all(np.isfinite(point)):
+            raise InputError(f"near must be a world point (3,) [m], got {near!r}")
+        s = float((point[:2] - centre) @ major[:2])
+    low, high = along.min() + margin, along.max() - margin
+    s = float(np.clip(s, low, high)) if low <= high else 0.5 * (along.min() + along.max())
+    section = _section(mesh, np.array([*centre, 0.0]) + s * major, major)
+    across = (section[:, :2] - centre) @ minor[:2]
+    width = float(across.max() - across.min())
+    middle = np.array([*centre, 0.0]) + s * major + 0.5 * (across.max() + across.min()) * minor
+    bottom, top = float(section[:, 2].min()), float(section[:, 2].max())
+    if width + 2 * FINGER_CLEARANCE > geometry.open_width:
+        return GraspPlan(
+            part_id,
+            False,
+            f"grasp failed: part {part_id} is {width * 100:.1f} cm wide across its narrowest "
+            f"horizontal extent; the gripper opens {geometry.open_width * 100:.1f} cm",
+            width=width,
+        )
+    if width < geometry.closed_width:
+        return GraspPlan(
+            part_id,
+            False,
+            f"grasp failed: part {part_id} is {width * 100:.1f} cm thin; the "
+            f"fingers close to {geometry.closed_width * 100:.1f} cm",
+            width=width,
+        )
+    table = float(env.table_offset[2])
+    options = []
+    for tilt in np.radians(TILTS_DEG):
+        # Tilting about the closing axis swings the fingertips down by up to their half width.
+        reach_down = geometry.tip_extent * np.cos(tilt) + FINGER_HALF_WIDTH * abs(np.sin(tilt))
+        z = min(max(0.5 * (bottom + top), table + reach_down + TABLE_CLEARANCE), top)
+        position = np.array([middle[0], middle[1], z])
+        for sign in (1, -1):
+            closing = sign * minor
+            approach_axis = _axis_rotation(closing, tilt) @ np.array([0.0, 0.0, -1.0])
+            pose = Pose.from_matrix(position, frame_from_axes(approach_axis, closing))
+            back = (top + APPROACH_HEIGHT - z) / max(np.cos(tilt), 0.2)
+            options.append((pose, pose.translated(-back * approach_axis)))
+    if current is not None:  # of equal tilts, the finger orientation closer to the present one first
+        options.sort(key=lambda o: (round(approach_tilt(o[0]), 3), current.distance(o[0])[1]))
+    return GraspPlan(part_id, True, "ok", options=tuple(options), width=width, height=top - bottom)
+
+
+def approach_tilt(pose: Pose) -> float:
+    """Angle [rad] between a grip-site pose's approach (z) axis and straight down."""
+    return float(np.arccos(np.clip(-pose.rotation[2, 2], -1.0, 1.0)))
+
+
+def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(np.asarray(axis, float) / np.linalg.norm(axis) * angle).as_matrix()
+
+
+def _section(mesh: trimesh.Trimesh, point: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Surface points (k, 3) of ``mesh`` within ``SECTION_HALF_LENGTH`` of ``point`` along ``axis``.
+
+    The surface is sampled with a fixed seed, so the same part at the same pose gives the same grasp.
+    """
+    points, _ = trimesh.sample.sample_surface(mesh, SECTION_SAMPLES, seed=0)
+    points = np.vstack([points, mesh.vertices])
+    inside = np.abs((points[:, :2] - point[:2]) @ axis[:2]) <= SECTION_HALF_LENGTH
+    return points[inside] if inside.sum() >= 3 else np.asarray(mesh.vertices)

@@ -1,0 +1,263 @@
+"""The hammer test (paper, section VI): strike the nail with the held hammer.
+
+The motion knows the tool only through its geometry (which parts are joined to the handle, where their
+surfaces are), never which construction it is, so a hammer fails only because the physics says so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ._common import _part_pose
+from ._tool import PeakLoads, holding_tool, intact
+from .grasping import part_world_mesh
+from .motions import CLOSE, Arm, MotionResult, move_to, waypoints
+from .pose import Pose, wxyz_from_rotation
+from .primitives import tool_parts
+
+#: Head material counts as beside the handle when it reaches this far [m] behind the joint.
+BRACE_DEPTH = 0.005
+#: The strike face starts this high [m] above the nail head and is driven to STRIKE_DEPTH below it.
+STRIKE_HEIGHT = 0.10
+STRIKE_DEPTH = 0.06
+#: Commanded speed of the blow [m/s] and the joint-speed bound of the controller meanwhile [rad/s].
+STRIKE_SPEED = 0.4
+STRIKE_JOINT_SPEED = 8.0
+#: Speed [m/s] of the lift back to the ready pose between blows.
+MOVE_SPEED_UP = 0.3
+#: After the blow the hammer rests on the nail for this long [s] before it is lifted off.
+STRIKE_HOLD = 0.25
+#: Directions [deg] of the handle in the horizontal plane tried for the blow, relative to the line from the
+#: robot's base to the nail.
+STRIKE_HEADINGS_DEG = (90.0, -90.0, 60.0, -60.0, 120.0, -120.0, 30.0, -30.0, 0.0, 150.0, -150.0, 180.0)
+
+
+def _strike_face(env, handle_part: str, grip: np.ndarray):
+    """The striking face of the head: its outward normal (3,) and centre (3,) in the world, and the handle's
+    direction (3,) from the grip to the head.
+
+    The two ends of the head's long axis across the handle are the candidate faces. A blow on a face pushes
+    the head back across the handle; the face chosen is the one for which that push drives the head's
+    material beside the handle (behind the joint, a lip) against the handle, so the head's shape braces the
+    joint (:func:`_brace`). When neither does (a plain block), the end already facing down is used.
+    """
+    tool = tool_parts(env, handle_part)
+    heads = [p for p in tool if p != handle_part]
+    points = np.vstack([part_world_mesh(env, p).vertices for p in heads])
+    centroid = points.mean(axis=0)
+    handle_points = np.asarray(part_world_mesh(env, handle_part).vertices)
+    handle = np.linalg.eigh(np.cov((handle_points - handle_points.mean(axis=0)).T))[1][:, 2]
+    if (centroid - grip) @ handle < 0:  # the handle's axis, pointing from the grip to the head
+        handle = -handle
+    across = points - centroid
+    across -= np.outer(across @ handle, handle)  # the head's extent across the handle
+    axis = np.linalg.eigh(np.cov(across.T))[1][:, 2]
+    joint = _joint_point(env, handle_part, heads, points)
+    candidates = []
+    for normal in (axis, -axis):
+        face = centroid + float(((points - centroid) @ normal).max()) * normal
+        candidates.append((_brace(points, joint, handle, normal), -normal[2], normal, face))
+    candidates.sort(key=lambda c: (-round(c[0], 6), -c[1]))
+    _, _, normal, face = candidates[0]
+    return normal, face, handle
+
+
+def _joint_point(env, handle_part: str, heads: list[str], points: np.ndarray) -> np.ndarray:
+    """Where the head meets the handle: the handle's engaged magnet (else the head point nearest the handle)."""
+    data, model = env.sim.data._data, env.sim.model._model
+    for pair in env.magnets.pairs:
+        if (
+            pair.state == "engaged"
+            and {pair.a.part, pair.b.part} & {handle_part}
+            and {pair.a.part, pair.b.part} & set(heads)
+        ):
+            magnet = pair.a if pair.a.part == handle_part else pair.b
+            return data.site_xpos[model.site(magnet.site).id].copy()
+    handle_points = np.asarray(part_world_mesh(env, handle_part).vertices)
+    distances = np.linalg.norm(points[:, None, :] - handle_points[None, :, :], axis=2)
+    return points[np.unravel_index(np.argmin(distances), distances.shape)[0]]
+
+
+def _brace(points: np.ndarray, joint: np.ndarray, handle: np.ndarray, normal: np.ndarray) -> float:
+    """How much of the head's material beside the handle (behind the joint) a blow on the face with outward
+    ``normal`` drives against the handle: the blow pushes the head along ``-normal``, so material on the
+    ``normal`` side of the handle's axis bears on the handle, and the joint is braced. [m^2]; 0 when no
+    material reaches behind the joint (a plain block)."""
+    offsets = points - joint
+    behind = offsets[offsets @ handle < -BRACE_DEPTH]
+    radial = behind - np.outer(behind @ handle, handle)
+    return float(np.clip(radial @ normal, 0.0, None).sum() * BRACE_DEPTH)
+
+
+def _tool_rotation(normal: np.ndarray, handle: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """The rotation taking the face normal to straight down and the handle direction to ``heading``."""
+    handle = handle - (handle @ normal) * normal
+    source = np.column_stack([normal, handle / np.linalg.norm(handle)])
+    target = np.column_stack([[0.0, 0.0, -1.0], heading])
+    rotation, _ = Rotation.align_vectors(target.T, source.T, weights=[10.0, 1.0])
+    return rotation.as_matrix()
+
+
+def strike(
+    env,
+    handle_part: str,
+    *,
+    speed: float = STRIKE_SPEED,
+    max_blows: int = 3,
+    headings_deg: tuple[float, ...] = STRIKE_HEADINGS_DEG,
+    arm: Arm | None = None,
+) -> MotionResult:
+    """Swing the held hammer down onto the nail and report whether it was driven with the tool intact.
+
+    The head's striking face (see :func:`_strike_face`) is turned to face down and brought above the nail with
+    the handle level, then the grip is driven down at ``speed`` [m/s] to :data:`STRIKE_DEPTH` below the nail
+    head and held there briefly, up to ``max_blows`` times until the nail is in. ``ok`` is the environment's
+    success check (nail driven at least the spec's ``success_depth`` and no magnet joint broken since the
+    reset).
+
+    ``details``: ``nail_depth`` [m], ``driven`` [m], ``peak_loads`` (pair -> [N], over the blows),
+    ``impact_speeds`` [m/s] of the head just before the nail first moved, per blow, ``blows``,
+    ``heading_deg`` (the handle's direction relative to the line from the robot to the nail; the first
+    reachable of ``headings_deg`` is used).
+    """
+    arm = arm if arm is not None else Arm(env)
+    record = arm.record()
+    failed = holding_tool(env, arm, handle_part, record)
+    if failed:
+        return failed
+    data = env.sim.data._data
+    nail_top = _nail_top(env)
+    site = arm.site_pose
+    normal, face, handle = _strike_face(env, handle_part, site.position)
+    part = _part_pose(env, handle_part)
+    part_from_site = part.inverse().compose(site)
+    face_part = part.inverse().apply(face)
+    normal_part, handle_part_axis = part.rotation.T @ normal, part.rotation.T @ handle
+    base = env.robots[0].base_pos if hasattr(env.robots[0], "base_pos") else np.zeros(3)
+    radial = np.array([*(nail_top[:2] - np.asarray(base)[:2]), 0.0])
+    radial /= np.linalg.norm(radial)
+    plans = []
+    for heading_deg in headings_deg:
+        heading = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        rotation = _tool_rotation(normal_part, handle_part_axis, heading)
+        poses = []
+        for height in (STRIKE_HEIGHT + 0.05, STRIKE_HEIGHT, -STRIKE_DEPTH):
+            origin = nail_top + np.array([0.0, 0.0, height]) - rotation @ face_part
+            poses.append(
+                Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
+            )
+        if all(arm.reach(p).converged for p in poses):
+            plans.append((heading_deg, poses))
+            break
+    if not plans:
+        return record.result(
+            False, "unreachable: no heading of the handle puts the hammer's face over the nail"
+        )
+    heading_deg, (above, ready, bottom) = plans[0]
+    for name, pose in (("above", above), ("ready", ready)):
+        moved = move_to(
+            env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.05, settle_steps=30
+        )
+        if not moved.ok:
+            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+    heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
+    if not heads:
+        return record.result(False, "broke: the head came off before the blow", heading_deg=heading_deg)
+    depth_before = env.fixture.measure(data)["nail_depth"]
+    peaks = PeakLoads(env)
+    controller = arm.controller
+    saved_speed = controller.max_joint_speed
+    impact_speeds: list[float] = []
+    head_body = env.part_body_ids[heads[0]]
+    blows = 0
+    try:
+        while blows < max_blows:
+            blows += 1
+            controller.max_joint_speed = STRIKE_JOINT_SPEED
+            impact_speeds.append(_blow(env, arm, ready, bottom, speed, head_body))
+            controller.max_joint_speed = saved_speed
+            controller.hold_current()
+            if env._check_success() or not intact(env, handle_part):
+                break
+            for pose in waypoints(arm.commanded_pose, ready, period=controller.period, speed=MOVE_SPEED_UP):
+                arm.step(pose, CLOSE)
+    finally:
+        controller.max_joint_speed = saved_speed
+        controller.hold_current()
+    loads = peaks.finish()
+    lifted = move_to(
+        env,
+        arm.site_pose.translated([0, 0, 0.1]),
+        gripper=CLOSE,
+        arm=arm,
+        tolerance=0.02,
+        angle_tolerance=0.1,
+    )
+    measured = env.fixture.measure(data)
+    success = bool(env._check_success())
+    details = {
+        "nail_depth": measured["nail_depth"],
+        "driven": measured["nail_depth"] - depth_before,
+        "peak_loads": loads,
+        "impact_speeds": impact_speeds,
+        "blows": blows,
+        "heading_deg": heading_deg,
+        "lifted": lifted.ok,
+    }
+    if success:
+        return record.result(True, **details)
+    broke = [e for e in record.events() if e["source"] == "magnet" and e["kind"] == "broke"]
+    if broke:
+        return record.result(
+            False, f"broke: a magnet joint of the tool let go at {broke[0]['load']:.1f} N", **details
+        )
+    if not env.tool_intact():
+        earlier = next(e for e in env.magnets.events if e.kind == "broke")
+        return record.result(
+            False,
+            f"broke: a magnet joint of the tool let go before the strike ({earlier.load:.1f} N at "
+            f"t={earlier.time:.2f} s)",
+            **details,
+        )
+    return record.result(
+        False,
+        f"missed: the nail went in {measured['nail_depth'] * 1e3:.1f} mm of "
+        f"{env.fixture.spec.success_depth * 1e3:.0f}",
+        **details,
+    )
+
+
+def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int) -> float:
+    """One blow: from ``ready`` down to ``bottom`` at constant ``speed`` [m/s], then a short press; returns the
+    head's speed [m/s] just before the nail first moved (0 if it did not)."""
+    data = env.sim.data._data
+    depth = env.fixture.measure(data)["nail_depth"]
+    distance = float(np.linalg.norm(bottom.position - ready.position))
+    count = max(2, int(np.ceil(distance / (speed * arm.controller.period))))
+    swing = ready.interpolate(bottom, np.arange(1, count + 1) / count)
+    hold = int(np.ceil(STRIKE_HOLD / arm.controller.period))
+    impact = 0.0
+    for pose in [*swing, *[bottom] * hold]:
+        before = _body_speed(env, head_body)
+        arm.step(pose, CLOSE)
+        if impact == 0.0 and env.fixture.measure(data)["nail_depth"] > depth + 1e-4:
+            impact = before
+    return impact
+
+
+def _nail_top(env) -> np.ndarray:
+    data, model = env.sim.data._data, env.sim.model._model
+    geom = model.geom("fixture_nail_head0").id
+    return data.geom_xpos[geom] + [0.0, 0.0, model.geom_size[geom][1]]
+
+
+def _body_speed(env, body: int) -> float:
+    """Linear speed [m/s] of a body's origin (from MuJoCo's body velocity, world frame)."""
+    import mujoco
+
+    velocity = np.zeros(6)
+    mujoco.mj_objectVelocity(
+        env.sim.model._model, env.sim.data._data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0
+    )
+    return float(np.linalg.norm(velocity[3:]))

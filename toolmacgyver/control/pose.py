@@ -1,0 +1,141 @@
+"""Rigid poses in the world frame: a position and an orientation (quaternion w, x, y, z).
+
+MuJoCo and mink order quaternions (w, x, y, z); scipy orders them (x, y, z, w). The conversion happens here
+and nowhere else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation, Slerp
+
+from ..errors import InputError
+
+
+def _vector(value: ArrayLike, size: int, what: str) -> np.ndarray:
+    try:
+        out = np.array(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be {size} numbers, got {value!r}") from None
+    if out.shape != (size,) or not np.all(np.isfinite(out)):
+        raise InputError(f"{what} must be {size} finite numbers, got {value!r}")
+    return out
+
+
+def rotation_from_wxyz(quat_wxyz: ArrayLike) -> Rotation:
+    q = np.asarray(quat_wxyz, dtype=float)
+    return Rotation.from_quat([q[1], q[2], q[3], q[0]])
+
+
+def wxyz_from_rotation(rotation: Rotation) -> np.ndarray:
+    x, y, z, w = rotation.as_quat()
+    quat = np.array([w, x, y, z])
+    return quat if w >= 0 else -quat  # one of the two covers, w >= 0
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A frame in the world: ``position`` (3,) [m] and ``quat_wxyz`` (4,) unit quaternion (normalised here).
+
+    ``world_from_frame``: maps a point given in the frame to world coordinates (:meth:`apply`).
+    """
+
+    position: np.ndarray
+    quat_wxyz: np.ndarray
+
+    def __post_init__(self) -> None:
+        position = _vector(self.position, 3, "Pose.position")
+        quat = _vector(self.quat_wxyz, 4, "Pose.quat_wxyz")
+        norm = np.linalg.norm(quat)
+        if norm < 1e-9:
+            raise InputError(
+                f"Pose.quat_wxyz must be a non-zero quaternion (w, x, y, z), got {quat.tolist()}"
+            )
+        quat = quat / norm
+        if quat[0] < 0:
+            quat = -quat
+        for array in (position, quat):
+            array.setflags(write=False)
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "quat_wxyz", quat)
+
+    # -- construction ------------------------------------------------------------------------------------
+
+    @classmethod
+    def from_matrix(cls, position: ArrayLike, rotation: ArrayLike) -> Pose:
+        """From a position (3,) [m] and a rotation matrix (3, 3) whose columns are the frame's axes."""
+        matrix = np.asarray(rotation, dtype=float)
+        if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+            raise InputError(f"rotation must be a finite (3, 3) matrix, got shape {matrix.shape}")
+        if abs(np.linalg.det(matrix) - 1.0) > 1e-3:
+            raise InputError(
+                f"rotation must be a proper rotation (det 1), got det {np.linalg.det(matrix):.4f}"
+            )
+        return cls(position, wxyz_from_rotation(Rotation.from_matrix(matrix)))
+
+    @classmethod
+    def from_axis_angle(cls, position: ArrayLike, axis_angle: ArrayLike) -> Pose:
+        """From a position (3,) [m] and a rotation vector (3,) [rad] (axis times angle)."""
+        return cls(position, wxyz_from_rotation(Rotation.from_rotvec(_vector(axis_angle, 3, "axis_angle"))))
+
+    # -- views -------------------------------------------------------------------------------------------
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3) rotation matrix; its columns are the frame's x, y, z axes in the world."""
+        return rotation_from_wxyz(self.quat_wxyz).as_matrix()
+
+    @property
+    def axis_angle(self) -> np.ndarray:
+        """(3,) rotation vector [rad]: what robosuite's pose actions take."""
+        return rotation_from_wxyz(self.quat_wxyz).as_rotvec()
+
+    def apply(self, points: ArrayLike) -> np.ndarray:
+        """World coordinates of ``points`` (3,) or (n, 3) given in this frame."""
+        return np.asarray(points, dtype=float) @ self.rotation.T + self.position
+
+    def compose(self, other: Pose) -> Pose:
+        """``self * other``: the pose of a frame given as ``other`` in this frame."""
+        rotation = rotation_from_wxyz(self.quat_wxyz) * rotation_from_wxyz(other.quat_wxyz)
+        return Pose(self.apply(other.position), wxyz_from_rotation(rotation))
+
+    def inverse(self) -> Pose:
+        rotation = rotation_from_wxyz(self.quat_wxyz).inv()
+        return Pose(-rotation.apply(np.array(self.position)), wxyz_from_rotation(rotation))
+
+    def translated(self, offset: ArrayLike) -> Pose:
+        """The same orientation, moved by ``offset`` (3,) [m] in the world frame."""
+        return Pose(self.position + _vector(offset, 3, "offset"), self.quat_wxyz)
+
+    def distance(self, other: Pose) -> tuple[float, float]:
+        """(position distance [m], rotation angle [rad]) between two poses."""
+        relative = rotation_from_wxyz(self.quat_wxyz).inv() * rotation_from_wxyz(other.quat_wxyz)
+        return float(np.linalg.norm(self.position - other.position)), float(relative.magnitude())
+
+    def interpolate(self, other: Pose, fractions: ArrayLike) -> list[Pose]:
+        """Poses at ``fractions`` (k,) in [0, 1] of the way to ``other``: linear in position, slerp in rotation."""
+        s = np.atleast_1d(np.asarray(fractions, dtype=float))
+        rotations = Rotation.concatenate(
+            [rotation_from_wxyz(self.quat_wxyz), rotation_from_wxyz(other.quat_wxyz)]
+        )
+        slerp = Slerp([0.0, 1.0], rotations)(np.clip(s, 0.0, 1.0))
+        positions = self.position + np.outer(s, other.position - self.position)
+        return [Pose(p, wxyz_from_rotation(r)) for p, r in zip(positions, slerp, strict=True)]
+
+
+def frame_from_axes(z_axis: ArrayLike, x_hint: ArrayLike) -> np.ndarray:
+    """A rotation matrix (3, 3) whose z column is ``z_axis`` and whose x column is ``x_hint`` made orthogonal.
+
+    Raises :class:`InputError` when the two are (nearly) parallel, since the frame is then undefined.
+    """
+    z = _vector(z_axis, 3, "z_axis")
+    x = _vector(x_hint, 3, "x_hint")
+    z = z / np.linalg.norm(z)
+    x = x - (x @ z) * z
+    if np.linalg.norm(x) < 1e-6:
+        raise InputError(f"x_hint {x_hint!r} is parallel to z_axis {z_axis!r}; the frame is undefined")
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

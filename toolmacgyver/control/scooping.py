@@ -1,0 +1,125 @@
+"""The spoon test (paper, section VI): dip the held spoon into the bowl, drag it through the beans, lift."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ._common import _part_pose
+from ._tool import PeakLoads, head_geometry, holding_tool, intact
+from .motions import CLOSE, Arm, MotionResult, move_to
+from .pose import Pose, wxyz_from_rotation
+
+#: The scoop enters the bowl pitched this much [deg] towards the drag (its far rim low), drags this far [m]
+#: across the bowl's floor (its lowest point SCOOP_CLEARANCE [m] above it) while levelling, and lifts.
+SCOOP_PITCH_DEG = 35.0
+SCOOP_DRAG = 0.05
+SCOOP_CLEARANCE = 0.004
+SCOOP_SPEED = 0.05
+SCOOP_LIFT = 0.12
+SCOOP_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
+#: Vertices within this distance [m] of a support plane count as lying on it (a scoop's rim).
+RIM_TOL = 0.001
+
+
+def _opening(points: np.ndarray) -> np.ndarray:
+    """The opening direction (3,) of a dish-like head: along its thinnest axis, the side whose support plane
+    the most vertices touch (the rim), not the single apex of the bowl's outside."""
+    centred = points - points.mean(axis=0)
+    axis = np.linalg.eigh(np.cov(centred.T))[1][:, 0]
+    heights = centred @ axis
+    on_top = int(np.sum(heights > heights.max() - RIM_TOL))
+    on_bottom = int(np.sum(heights < heights.min() + RIM_TOL))
+    return axis if on_top >= on_bottom else -axis
+
+
+def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
+    """Dip the held spoon into the bowl, drag it across the floor through the beans, level it and lift.
+
+    The spoon is pitched :data:`SCOOP_PITCH_DEG` about its side axis so the opening faces the drag and the
+    handle rises out of the bowl; the scoop's lowest point is held :data:`SCOOP_CLEARANCE` above the floor
+    while it drags :data:`SCOOP_DRAG` and levels off, then it lifts :data:`SCOOP_LIFT`. ``ok`` is the
+    environment's success check (at least ``success_beans`` carried above the rim); ``details``:
+    ``beans_carried``, ``beans_above_rim``, ``peak_loads`` [N], ``heading_deg``.
+    """
+    arm = arm if arm is not None else Arm(env)
+    record = arm.record()
+    failed = holding_tool(env, arm, handle_part, record)
+    if failed:
+        return failed
+    data, model = env.sim.data._data, env.sim.model._model
+    spec = env.fixture.spec
+    bowl = data.xpos[model.body("fixture_bowl").id].copy()
+    floor = bowl[2] + spec.wall_thickness
+    site = arm.site_pose
+    points, handle, _ = head_geometry(env, handle_part, site.position)
+    opening = _opening(points)
+    part = _part_pose(env, handle_part)
+    part_from_site = part.inverse().compose(site)
+    points_part = part.inverse().apply(points)
+    opening_part = part.rotation.T @ opening
+    handle_axis = part.rotation.T @ handle
+    handle_axis = handle_axis - (handle_axis @ opening_part) * opening_part
+    handle_axis /= np.linalg.norm(handle_axis)
+    centre_part = points_part.mean(axis=0)
+    base = np.asarray(env.robots[0].base_pos)
+    radial = np.array([*(bowl[:2] - base[:2]), 0.0])
+    radial /= np.linalg.norm(radial)
+    plan = None
+    for heading_deg in SCOOP_HEADINGS_DEG:
+        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        side = np.cross([0.0, 0.0, 1.0], forward)
+        poses = []
+        for pitch_deg, along, up in (
+            (SCOOP_PITCH_DEG, -0.5, 0.08),
+            (SCOOP_PITCH_DEG, -0.5, 0.0),
+            (0.0, 0.5, 0.0),
+            (0.0, 0.5, SCOOP_LIFT),
+        ):
+            pitch = Rotation.from_rotvec(side * np.radians(pitch_deg))
+            target = np.column_stack([pitch.apply([0.0, 0.0, 1.0]), pitch.apply(forward)])
+            rotation = Rotation.align_vectors(
+                target.T, np.column_stack([opening_part, handle_axis]).T, weights=[10.0, 1.0]
+            )[0].as_matrix()
+            world = points_part @ rotation.T
+            centre = bowl + forward * (along * SCOOP_DRAG)
+            low = floor + SCOOP_CLEARANCE - world[:, 2].min() + up
+            origin = np.array([*(centre[:2] - (rotation @ centre_part)[:2]), low])
+            poses.append(
+                Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
+            )
+        if all(arm.reach(p).converged for p in poses):
+            plan = (heading_deg, poses)
+            break
+    if plan is None:
+        return record.result(False, "unreachable: no heading puts the spoon into the bowl")
+    heading_deg, (above, dip, dragged, lifted_pose) = plan
+    peaks = PeakLoads(env)
+    stages = (
+        ("above", above, None),
+        ("dip", dip, SCOOP_SPEED),
+        ("drag", dragged, SCOOP_SPEED),
+        ("lift", lifted_pose, SCOOP_SPEED),
+    )
+    for name, pose, speed in stages:
+        kwargs = {"speed": speed, "angular_speed": 0.8} if speed else {}
+        moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
+        if not moved.ok and not moved.reason.startswith("blocked"):
+            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+    for _ in range(10):
+        arm.step(arm.commanded_pose, CLOSE)
+    loads = peaks.finish()
+    measured = env.fixture.measure(data)
+    details = {
+        "beans_carried": int(measured["beans_carried"]),
+        "beans_above_rim": int(measured["beans_above_rim"]),
+        "peak_loads": loads,
+        "heading_deg": heading_deg,
+    }
+    if env._check_success():
+        return record.result(True, **details)
+    if not intact(env, handle_part):
+        return record.result(False, "broke: the scoop came off", **details)
+    return record.result(
+        False, f"missed: {details['beans_carried']} beans carried of {spec.success_beans}", **details
+    )
