@@ -289,7 +289,7 @@ def test_bad_polarity(tmp_path):
 
 
 def test_zero_magnet_axis(tmp_path):
-    tail = '\npolarity = "S"\nstrength = 8.0\n\n[fixture]'  # D's magnet, the last before [fixture]
+    tail = '\npolarity = "S"\nstrength = 10.0\n\n[fixture]'  # D's magnet, the last before [fixture]
     path = _variant(tmp_path, "axis = [-1.0, 0.0, 0.0]" + tail, "axis = [0.0, 0.0, 0.0]" + tail)
     _expect(path, "parts[3].magnets[0].axis", "zero vector", "non-zero")
 

@@ -1,4 +1,4 @@
-"""``toolmacgyver demo``: the main job, run headless, with its outputs under ``logs/demo/``."""
+"""``toolmacgyver demo``: the main job, headless: build and test a hammer with known attachments."""
 
 from __future__ import annotations
 
@@ -9,25 +9,38 @@ from pathlib import Path
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "demo",
-        help="run the main job headless and say where its outputs are",
-        description="The most complete real pipeline the project has today; "
-        "see the README, 'What you will see'.",
+        help="the main job: build and test a hammer (Panda, known attachments), outputs in logs/demo",
+        description="Run `toolmacgyver build hammer --attachments known` headless and say where its outputs are.",
     )
+    parser.add_argument("--robot", choices=("Panda", "Sawyer"), default="Panda")
     parser.add_argument("--out", type=Path, default=Path("logs/demo"), help="output folder")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..doctor import run_checks
+    from . import build
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    frame = args.out / "scene.png"
-    failed = 0
-    for check in run_checks(frame_path=frame):
-        print(f"{'ok  ' if check.ok else 'FAIL'} {check.name:<26} {check.detail}", flush=True)
-        failed += not check.ok
-    if failed:
-        print("the environment is not ready: run `toolmacgyver doctor` for the fixes")
-        return 1
-    print(f"outputs: {frame}")
+    build_args = argparse.Namespace(
+        scenario="hammer",
+        robot=args.robot,
+        attachments="known",
+        seed=0,
+        max_attempts=None,
+        out=args.out,
+        json=False,
+    )
+    for name, default in vars(_build_defaults()).items():  # options other commands add (recording, video)
+        if not hasattr(build_args, name):
+            setattr(build_args, name, default)
+    build.run(build_args)  # its outcome (a working tool or not) is printed; the demo itself succeeded
+    print(f"outputs: {args.out}/")
     return 0
+
+
+def _build_defaults() -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    from . import build
+
+    subparsers = parser.add_subparsers(dest="command")
+    build.register(subparsers)
+    return parser.parse_args(["build", "hammer"])

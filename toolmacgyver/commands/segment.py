@@ -55,6 +55,9 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--min-points", type=int, default=20, help="smallest part, in voxels (default 20)")
     parser.add_argument("--seed", type=int, default=0, help="RANSAC / sampling seed (default 0)")
+    parser.add_argument(
+        "--record", type=Path, metavar="PATH.rrd", help="also write a rerun recording of the segmentation"
+    )
     parser.set_defaults(func=run)
 
 
@@ -107,6 +110,10 @@ def run_cloud(args: argparse.Namespace) -> int:
         points = load_points(Path(args.input), units=args.units)
     notes = [str(w.message) for w in caught]
     result = segment_scene(points, params=params, rng=np.random.default_rng(args.seed))
+    if args.record is not None:
+        from ..viz import record_scene_segmentation
+
+        record_scene_segmentation(args.record, result)
 
     files: list[str | None] = [None] * len(result.parts)
     if args.out is not None and result.parts:
@@ -206,6 +213,10 @@ def run_mesh(args: argparse.Namespace) -> int:
             raise InputError(f"{args.input!r} is neither a mesh file nor a library tool ({', '.join(TOOLS)})")
     notes = [str(w.message) for w in caught]
     result = segment_mesh(mesh, args.components, rng=np.random.default_rng(args.seed))
+    if args.record is not None:
+        from ..viz import record_mesh_segmentation
+
+        record_mesh_segmentation(args.record, mesh, result)
     accuracy = None
     if truth is not None and int(truth.max()) + 1 == args.components:
         accuracy = score_segmentation(result.face_labels, truth, mesh.area_faces).accuracy

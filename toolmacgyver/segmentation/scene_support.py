@@ -1,10 +1,12 @@
-"""Completing a single-view part cloud with the underside it rests on.
+"""Completing a single-view part cloud with the underside it rests on and the walls down to it.
 
 A camera above the table sees a part's top and some of its sides, never its underside. A superquadric fitted
-to such a cloud is unconstrained below: it may sink through the table or flatten to the visible face. Parts
-rest on the table, so their hidden underside lies on the table plane, within their footprint: projecting the
-visible points onto the plane gives that underside. This is the support-plane completion used for
-single-view shape fitting on real robots; it needs nothing but the plane the segmentation already found.
+to such a cloud is unconstrained where the cloud is open: with the visible top alone it may sink through the
+table, and with the top and a projected bottom alone a flat superquadric far larger than the part fits both
+faces perfectly. Parts rest on the table, so the hidden part of their surface is bounded by their footprint on
+it: the completion adds the footprint itself (the underside, on the table plane) and vertical walls along the
+footprint's outline up to the height seen there. This is the 2.5-D (visual hull) completion used for
+single-view shape fitting of objects on a support plane; it needs nothing but the plane the segmentation found.
 """
 
 from __future__ import annotations
@@ -12,15 +14,21 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from .scene_filters import voxel_downsample
 from .scene_plane import Plane
 
-#: Spacing [m] of the added underside points (a 5 mm grid keeps them about as dense as a 640x480 view).
+#: Grid spacing [m] of the added points (5 mm keeps them about as dense as a 640x480 view at 1 m).
 SUPPORT_SPACING = 0.005
 
 
+def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(normal, helper)
+    u /= np.linalg.norm(u)
+    return u, np.cross(normal, u)
+
+
 def complete_on_support(points: np.ndarray, plane: Plane, *, spacing: float = SUPPORT_SPACING) -> np.ndarray:
-    """The part's points plus their projection onto the supporting ``plane``, thinned to ``spacing``.
+    """The part's points plus its footprint on the supporting ``plane`` and the walls along its outline.
 
     Parameters
     ----------
@@ -29,12 +37,13 @@ def complete_on_support(points: np.ndarray, plane: Plane, *, spacing: float = SU
     plane : Plane
         The table, normal pointing up (as :func:`segment_scene` returns it).
     spacing : float
-        Voxel size [m] of the added underside points.
+        Grid size [m] of the footprint cells and of the wall points.
 
     Returns
     -------
     (n + k, 3) float
-        The visible points followed by k underside points.
+        The visible points followed by k added points: one per footprint cell on the plane, and columns of
+        points every ``spacing`` from the plane up to the highest point seen in each outline cell.
     """
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
@@ -43,6 +52,29 @@ def complete_on_support(points: np.ndarray, plane: Plane, *, spacing: float = SU
         raise InputError("points contain NaN or inf")
     if not (np.isfinite(spacing) and spacing > 0):
         raise InputError(f"spacing must be a positive length [m], got {spacing!r}")
-    heights = plane.signed_distance(points)
-    underside = points - heights[:, None] * plane.normal[None, :]
-    return np.vstack([points, voxel_downsample(underside, spacing).points])
+    normal = plane.normal
+    u, v = _plane_basis(normal)
+    heights = np.maximum(plane.signed_distance(points), 0.0)
+    foot = points - plane.signed_distance(points)[:, None] * normal  # projections onto the plane
+    cells = np.floor(np.column_stack([foot @ u, foot @ v]) / spacing).astype(np.int64)
+    keys, inverse = np.unique(cells, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    top = np.zeros(len(keys))
+    np.maximum.at(top, inverse, heights)
+    centres = np.zeros((len(keys), 3))
+    np.add.at(centres, inverse, foot)
+    centres /= np.bincount(inverse, minlength=len(keys))[:, None]
+    # Outline cells: occupied cells with an empty 4-neighbour.
+    occupied = {tuple(k) for k in keys.tolist()}
+    outline = np.array(
+        [
+            any((a + da, b + db) not in occupied for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+            for a, b in keys.tolist()
+        ]
+    )
+    walls = []
+    for centre, height in zip(centres[outline], top[outline], strict=True):
+        levels = np.arange(spacing, height, spacing)
+        if len(levels):
+            walls.append(centre[None, :] + levels[:, None] * normal[None, :])
+    return np.vstack([points, centres, *walls])

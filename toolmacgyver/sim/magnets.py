@@ -188,7 +188,7 @@ class MagnetSystem:
                 if not pair.seated and (
                     distance[k] < SEATED_DISTANCE or data.time - pair.engaged_at > SEATING_TIMEOUT
                 ):
-                    model.eq_solref[self._eq[k]] = WELD_SOLREF
+                    self._hold_in_place(model, data, k)
                     pair.seated = True
                 pair.peak_load = max(pair.peak_load, loads[k])
                 if loads[k] > pair.strength:
@@ -247,6 +247,22 @@ class MagnetSystem:
         model.eq_data[eq, 10] = 1.0  # torquescale
         model.eq_solref[eq] = SEATING_SOLREF
         data.eq_active[eq] = 1
+
+    def _hold_in_place(self, model: mujoco.MjModel, data: mujoco.MjData, k: int) -> None:
+        """Seated: glue weld ``k`` at the parts' current relative pose and make it stiff.
+
+        Where a contact keeps the magnets a little apart (a lip, a burr), snapping the last millimetres shut
+        with the stiff weld would load the joint far beyond its strength; the magnets hold where they sit.
+        """
+        eq, body_a, body_b = self._eq[k], self._body_a[k], self._body_b[k]
+        qa_inv, anchor_a, relative = np.zeros(4), np.zeros(3), np.zeros(4)
+        mujoco.mju_negQuat(qa_inv, data.xquat[body_a])
+        anchor_world = data.xpos[body_b] + data.xmat[body_b].reshape(3, 3) @ model.eq_data[eq, 0:3]
+        mujoco.mju_rotVecQuat(anchor_a, anchor_world - data.xpos[body_a], qa_inv)
+        mujoco.mju_mulQuat(relative, qa_inv, data.xquat[body_b])
+        model.eq_data[eq, 3:6] = anchor_a
+        model.eq_data[eq, 6:10] = relative
+        model.eq_solref[eq] = WELD_SOLREF
 
 
 def _rotation_between(u: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:

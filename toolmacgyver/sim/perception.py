@@ -25,8 +25,8 @@ MAX_NAMING_DISTANCE = 0.06
 class ScenePerception:
     """Frames, their segmentation, and the part clouds by part id (world frame [m]).
 
-    ``clouds`` are the visible points completed with the underside each part rests on
-    (:func:`toolmacgyver.segmentation.complete_on_support`); ``segmentation.parts`` keeps what the camera saw.
+    ``clouds`` are the visible points completed down to the table (the footprint and walls of
+    :func:`toolmacgyver.segmentation.complete_on_support`); ``segmentation.parts`` keeps what the camera saw.
     """
 
     frames: tuple[RGBDFrame, ...]

@@ -1,0 +1,53 @@
+"""Tool substitution O_S^eq: whole candidate tools ranked by component-wise SQ similarity."""
+
+import math
+
+import pytest
+
+from toolmacgyver.errors import InputError
+from toolmacgyver.planner import Weights, rank_substitutes
+from toolmacgyver.superquadric import Superquadric
+
+BOX = (0.2, 0.2)
+
+
+def _sq(scales, exponents=BOX, translation=(0.0, 0.0, 0.0)):
+    return Superquadric.from_params(scales, exponents, translation=translation)
+
+
+HAMMER = [_sq([0.012, 0.014, 0.115]), _sq([0.05, 0.015, 0.02], translation=(0, 0, 0.135))]
+
+
+def test_the_closest_tool_ranks_first_and_a_tool_with_too_few_components_last():
+    candidates = {
+        "mallet": [_sq([0.015, 0.015, 0.12]), _sq([0.04, 0.04, 0.06], (1.0, 1.0))],
+        # Listed head first: the matching finds the handle anyway.
+        "hammer2": [_sq([0.05, 0.016, 0.02]), _sq([0.012, 0.014, 0.11])],
+        "stick": [_sq([0.01, 0.01, 0.2])],
+    }
+    ranking = rank_substitutes(HAMMER, candidates)
+    assert [s.name for s in ranking] == ["hammer2", "mallet", "stick"]
+    assert ranking[0].components == (1, 0)
+    assert ranking[0].score < ranking[1].score
+    assert ranking[-1].score == math.inf and ranking[-1].components == ()
+    data = ranking.to_dict()
+    assert data["substitutes"][-1]["score"] == "inf" and data["substitutes"][0]["rank"] == 1
+
+
+def test_substitution_score_is_the_weighted_sum_of_the_terms():
+    ranking = rank_substitutes(
+        HAMMER,
+        {"t": [_sq([0.02, 0.02, 0.1]), _sq([0.03, 0.02, 0.02])]},
+        weights=Weights(shape=2.0, scale=3.0, ratio=0.5),
+    )
+    s = ranking[0]
+    assert s.score == pytest.approx(2.0 * s.e_shape + 3.0 * s.e_scale + 0.5 * s.e_ratio)
+
+
+def test_substitution_bad_input():
+    with pytest.raises(InputError, match="non-empty mapping"):
+        rank_substitutes(HAMMER, {})
+    with pytest.raises(InputError, match="candidate tool 'x' must be a non-empty list"):
+        rank_substitutes(HAMMER, {"x": []})
+    with pytest.raises(InputError, match="reference has no components"):
+        rank_substitutes([], {"x": [HAMMER[0]]})

@@ -1,0 +1,166 @@
+"""``toolmacgyver build``: perceive, rank, then build and test constructions with the arm until one works."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+from datetime import datetime
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "build",
+        help="build and test a tool with the robot arm (the paper's build-and-test cycle)",
+        description="Perceive the parts with the RGB-D camera, segment, fit superquadrics, rank the constructions "
+        "(Algorithms 1 and 2), then build and test them with the arm in rank order until one succeeds. Every "
+        "attempt is written to <out>/attempts.jsonl as it ends.",
+    )
+    parser.add_argument("scenario", help="hammer, spoon, spatula, or a path to a scenario .toml")
+    parser.add_argument("--robot", choices=("Panda", "Sawyer"), default="Panda")
+    parser.add_argument(
+        "--attachments",
+        choices=("known", "unknown"),
+        default="known",
+        help="whether the planner knows where the magnets are (default: known)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seeds placements, segmentation and fits")
+    parser.add_argument(
+        "--max-attempts",
+        type=int,
+        default=None,
+        metavar="K",
+        help="give up after K attempts (default: the scenario's [build] max_attempts)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: logs/<scenario>-<robot>-<attachments>-<time>)",
+    )
+    parser.add_argument("--json", action="store_true", help="print a JSON summary instead of tables")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="PATH.rrd",
+        help="rerun recording of the run (default: <out>/recording.rrd); open it with `toolmacgyver view`",
+    )
+    parser.add_argument("--no-record", action="store_true", help="do not write a rerun recording")
+    parser.add_argument(
+        "--spawn", action="store_true", help="also stream to a live rerun viewer, if one can open"
+    )
+    parser.add_argument(
+        "--video",
+        type=Path,
+        default=None,
+        metavar="PATH.mp4",
+        help="render the attempts to a video (.mp4, .avi or .gif; slow with software rendering)",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..build import BuildOptions, run_build
+    from ..errors import InputError
+    from ..planner.report import format_ranking
+    from ..scenario import load_scenario
+
+    if args.max_attempts is not None and args.max_attempts < 1:
+        raise InputError(f"--max-attempts must be at least 1, got {args.max_attempts}")
+    spec = load_scenario(args.scenario)
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = args.out or Path("logs") / f"{spec.name}-{args.robot.lower()}-{args.attachments}-{stamp}"
+    options = BuildOptions(
+        robot=args.robot,
+        attachments=args.attachments,
+        seed=args.seed,
+        max_attempts=args.max_attempts,
+        out_dir=out,
+    )
+    quiet = args.json
+
+    def show_ranking(ranking) -> None:
+        if not quiet:
+            print(
+                f"{spec.name}: {ranking.n_assignments} assignments, {ranking.n_configurations} configurations"
+            )
+            print(format_ranking(ranking, limit=10), flush=True)
+
+    def show_attempt(attempt) -> None:
+        if not quiet:
+            mark = "SUCCESS" if attempt.success else "failed "
+            print(
+                f"attempt {attempt.index + 1}: {'+'.join(attempt.construction)} (rank {attempt.rank + 1}, "
+                f"place {attempt.plan + 1}) {mark} {attempt.reason}  [{attempt.seconds.get('total', 0):.0f} s]",
+                flush=True,
+            )
+        else:
+            print(
+                f"attempt {attempt.index + 1}: {'+'.join(attempt.construction)} "
+                f"{'success' if attempt.success else 'failed'}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    if args.no_record and (args.spawn or args.video or args.record):
+        raise InputError("--no-record cannot be combined with --record, --spawn or --video")
+    recorder = None
+    if not args.no_record:
+        from ..viz import Recorder
+
+        recorder = Recorder(
+            args.record or out / "recording.rrd", spawn=args.spawn, video=args.video, recording_id=out.name
+        )
+        for note in recorder.outputs.notes:
+            print(f"note: {note}", file=sys.stderr)
+    with recorder or contextlib.nullcontext():
+        hooks = recorder.callbacks() if recorder else {}
+        report = run_build(
+            spec,
+            options,
+            on_perception=hooks.get("on_perception"),
+            on_attempt_start=hooks.get("on_attempt_start"),
+            on_ranking=_both(show_ranking, hooks.get("on_ranking")),
+            on_attempt=_both(show_attempt, hooks.get("on_attempt")),
+        )
+        if recorder:
+            recorder.log_report(report)
+    recorded = recorder.outputs if recorder else None
+    if quiet:
+        summary = report.summary()
+        if recorded:
+            summary.update(
+                recording=str(recorded.recording),
+                video=str(recorded.video) if recorded.video else None,
+                contact_sheet=str(recorded.contact_sheet) if recorded.contact_sheet else None,
+            )
+        print(json.dumps(summary, indent=2))
+    else:
+        outcome = "built and tested a working tool" if report.success else "no construction passed the test"
+        print(
+            f"{outcome} after {len(report.attempts)} attempt(s), {report.constructions_tried} construction(s); "
+            f"{report.seconds.get('total', 0):.0f} s"
+        )
+        print(f"attempt log: {report.log_path}\nsummary: {report.summary_path}")
+        if recorded:
+            print(f"recording: {recorded.recording} ({recorded.size_bytes / 1e6:.1f} MB)")
+            if recorded.video:
+                print(f"video: {recorded.video} ({recorded.video_frames} frames)")
+            if recorded.contact_sheet:
+                print(f"contact sheet: {recorded.contact_sheet}")
+    return 0 if report.success else 1
+
+
+def _both(first, second):
+    """A callback that calls ``first`` then ``second`` (either may be None)."""
+    if first is None or second is None:
+        return first or second
+
+    def both(*args):
+        first(*args)
+        second(*args)
+
+    return both

@@ -1,0 +1,217 @@
+"""``toolmacgyver rank``: rank the constructions of a reference tool from part files (Algorithms 1 and 2).
+
+The reference is a library tool name (its ground-truth component labels) or a mesh file (segmented into
+``--components`` parts, grasp part first). Each part file (PLY/STL/OBJ/... point cloud or mesh) is one
+candidate part named by its file stem. :func:`build_ranking` does the work and returns the
+:class:`~toolmacgyver.planner.Ranking`, so other commands (a recording, the build loop) can reuse it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+POINTS_PER_SURFACE = 2000
+"""Points sampled on each reference component and on each part given as a mesh."""
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "rank",
+        help="rank tool constructions from part files (Algorithms 1 and 2 of Nair et al. 2019)",
+        description="Fit a superquadric to every reference component and candidate part, and rank all "
+        "ordered part assignments by e_const = λ1 e_scale + λ2 e_shape + λ3 e_ratio + λ4 e_att "
+        "(paper, Alg. 1), with the attachment fit of Alg. 2 for known (--attachments) or unknown "
+        "attachments.",
+    )
+    parser.add_argument(
+        "--reference",
+        required=True,
+        metavar="TOOL_NAME_OR_MESH",
+        help="a library tool (hammer, spoon, spatula, ...) or a mesh file of the reference tool",
+    )
+    parser.add_argument(
+        "--parts",
+        required=True,
+        nargs="+",
+        type=Path,
+        metavar="FILE",
+        help="one point cloud or mesh file per candidate part; the part is named by the file stem",
+    )
+    parser.add_argument(
+        "--attachments",
+        type=Path,
+        metavar="FILE",
+        help="known attachments, JSON or TOML: {parts: {NAME: [{position, axis, polarity, "
+        "strength}]}} in each part file's frame; without it attachments are unknown",
+    )
+    parser.add_argument(
+        "--units",
+        default="m",
+        choices=("m", "cm", "mm"),
+        help="length unit of the part, reference and attachment files (default m)",
+    )
+    parser.add_argument(
+        "--reference-units",
+        choices=("m", "cm", "mm"),
+        help="length unit of a reference mesh file, when it differs from --units",
+    )
+    parser.add_argument(
+        "--components",
+        "-m",
+        type=int,
+        default=2,
+        metavar="M",
+        help="components to segment a reference mesh file into (default 2)",
+    )
+    parser.add_argument(
+        "--reference-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="factor bringing the reference to real-world size (default 1)",
+    )
+    parser.add_argument(
+        "--weights",
+        metavar="SHAPE,SCALE,RATIO,ATT",
+        default="1,1,5,5",
+        help="Λ for (e_shape, e_scale, e_ratio, e_att), default the paper's 1,1,5,5",
+    )
+    parser.add_argument("--top", type=int, metavar="K", help="show only the best K constructions")
+    parser.add_argument("--seed", type=int, default=0, help="seed of sampling and fitting (default 0)")
+    parser.add_argument("--json", action="store_true", help="print the ranking as one JSON object")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        metavar="PATH.rrd",
+        help="also write a rerun recording of the inputs and ranking",
+    )
+    parser.set_defaults(func=run)
+
+
+def _weights(text: str):
+    from ..errors import InputError
+    from ..planner import Weights
+
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4:
+        raise InputError(f"--weights must be 4 comma-separated numbers SHAPE,SCALE,RATIO,ATT, got {text!r}")
+    return Weights(shape=values[0], scale=values[1], ratio=values[2], attachment=values[3])
+
+
+def _surface_points(mesh, faces, n: int, rng):
+    from ..tools.library import sample_faces
+
+    return sample_faces(mesh, faces, n, rng)
+
+
+def reference_components(reference: str, *, units: str, m: int, rng) -> tuple[str, list]:
+    """(description, list of (k, 3) component clouds, grasp part first) for a tool name or mesh file."""
+    import numpy as np
+
+    from ..errors import InputError
+    from ..tools import TOOLS, load_mesh, make_tool
+
+    if reference in tuple(TOOLS):  # keys only: looking up an unknown name raises
+        tool = make_tool(reference)
+        clouds = [tool.component_points(i, POINTS_PER_SURFACE, rng) for i in range(tool.m)]
+        return f"{reference} ({', '.join(tool.component_names)})", clouds
+    path = Path(reference)
+    if not path.exists():
+        raise InputError(
+            f"--reference {reference!r} is neither a library tool ({', '.join(TOOLS)}) nor a file"
+        )
+    if m < 1:
+        raise InputError(f"--components must be >= 1, got {m}")
+    from ..segmentation import segment_mesh
+
+    mesh = load_mesh(path, units=units)
+    labels = np.asarray(segment_mesh(mesh, m).face_labels)
+    clouds = [_surface_points(mesh, np.flatnonzero(labels == j), POINTS_PER_SURFACE, rng) for j in range(m)]
+    return f"{path} (segmented into {m})", clouds
+
+
+def part_points(path: Path, *, units: str, rng):
+    """(k, 3) points [m] of one part file: a point cloud as is, a mesh sampled on its surface."""
+    import numpy as np
+
+    from ..errors import InputError
+    from ..tools import MESH_EXTENSIONS, load_mesh, load_points
+
+    suffix = path.suffix.lower()
+    if suffix in MESH_EXTENSIONS:
+        try:
+            mesh = load_mesh(path, units=units)
+        except InputError:
+            if suffix != ".ply":
+                raise
+            return load_points(path, units=units)  # a PLY point cloud (no faces)
+        return _surface_points(mesh, np.arange(len(mesh.faces)), POINTS_PER_SURFACE, rng)
+    return load_points(path, units=units)
+
+
+def build_ranking(args: argparse.Namespace):
+    """Load the inputs named by ``args`` and rank: returns ``(Ranking, reference description)``."""
+    import numpy as np
+
+    from ..errors import InputError
+    from ..planner import load_attachments, rank
+
+    rng = np.random.default_rng(args.seed)
+    weights = _weights(args.weights)
+    names = [path.stem for path in args.parts]
+    duplicates = sorted({name for name in names if names.count(name) > 1})
+    if duplicates:
+        raise InputError(f"part files must have distinct stems (the part names), repeated: {duplicates}")
+    description, components = reference_components(
+        args.reference, units=args.reference_units or args.units, m=args.components, rng=rng
+    )
+    parts = {path.stem: part_points(path, units=args.units, rng=rng) for path in args.parts}
+    attachments = None
+    if args.attachments is not None:
+        attachments = load_attachments(args.attachments, names, units=args.units)
+    ranking = rank(
+        components,
+        parts,
+        attachments=attachments,
+        weights=weights,
+        top=args.top,
+        rng=args.seed,
+        reference_scale=args.reference_scale,
+    )
+    return ranking, description
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..planner.report import format_ranking
+
+    ranking, description = build_ranking(args)
+    if args.record is not None:
+        _record(args, ranking)
+    if args.json:
+        data = ranking.to_dict()
+        data["reference_source"] = description
+        data["part_files"] = {path.stem: str(path) for path in args.parts}
+        print(json.dumps(data, allow_nan=False))
+    else:
+        print(f"reference: {description}; parts: {', '.join(ranking.part_names)}")
+        print(format_ranking(ranking))
+    return 0
+
+
+def _record(args: argparse.Namespace, ranking) -> None:
+    """Write ``--record``: the same clouds :func:`build_ranking` ranked (same seed, same order), and the ranking."""
+    import numpy as np
+
+    from ..viz import record_ranking
+
+    rng = np.random.default_rng(args.seed)
+    _, components = reference_components(
+        args.reference, units=args.reference_units or args.units, m=args.components, rng=rng
+    )
+    clouds = {path.stem: part_points(path, units=args.units, rng=rng) for path in args.parts}
+    record_ranking(args.record, ranking, clouds=clouds, reference=components)

@@ -1,0 +1,229 @@
+"""Validation and preparation of the planner's inputs: reference components R, candidate parts C,
+attachments A.
+
+Each item is an (n, 3) point cloud, a :class:`~toolmacgyver.superquadric.Superquadric`, or a :class:`Shape`
+with both. A cloud is fitted with :func:`~toolmacgyver.superquadric.fit`; an SQ alone is sampled for
+Algorithm 2.
+Randomness is drawn per item from ``(seed, role, name)``, so a part's fit and subsample do not depend on where
+it stands in the list: the ranking is invariant to the order of the parts.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import InputError
+from ..superquadric import Superquadric, fit
+from .align import Cloud, prepare_cloud
+from .types import Attachment, PlannerSettings
+
+MIN_POINTS = 13
+"""Fewest points of a cloud: one per SQ parameter (the fit's own minimum)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Shape:
+    """A part or reference component given by its points, its superquadric, or both (nothing is refitted).
+
+    Attributes
+    ----------
+    points : (k, 3) float or None
+        Surface points [m] in the item's own frame.
+    superquadric : Superquadric or None
+        Its SQ, same frame.
+    """
+
+    points: np.ndarray | None = None
+    superquadric: Superquadric | None = None
+
+    def __post_init__(self) -> None:
+        if self.points is None and self.superquadric is None:
+            raise InputError("Shape needs points, a superquadric, or both")
+        if self.superquadric is not None and not isinstance(self.superquadric, Superquadric):
+            raise InputError(
+                f"Shape.superquadric must be a Superquadric, got {type(self.superquadric).__name__}"
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """An item ready for Algorithms 1 and 2."""
+
+    name: str
+    superquadric: Superquadric
+    cloud: Cloud
+    fit_status: str
+    seconds: float
+
+
+def check_points(points: ArrayLike, what: str) -> np.ndarray:
+    """(k, 3) float64 points, finite, at least :data:`MIN_POINTS`; InputError naming ``what`` otherwise."""
+    try:
+        out = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: points must be an (n, 3) array of numbers") from None
+    if out.ndim != 2 or out.shape[1] != 3:
+        raise InputError(f"{what}: points must be an (n, 3) array, got shape {out.shape}")
+    bad = ~np.isfinite(out).all(axis=1)
+    if bad.any():
+        raise InputError(
+            f"{what}: {int(bad.sum())} of {len(out)} points are not finite (NaN or inf), first at row "
+            f"{int(np.argmax(bad))}"
+        )
+    if len(out) < MIN_POINTS:
+        raise InputError(f"{what}: {len(out)} points; at least {MIN_POINTS} are needed to fit a superquadric")
+    return out
+
+
+def seed_of(rng: np.random.Generator | int | None) -> int:
+    """One integer seed from the user's ``rng`` (None: 0, so the default ranking is reproducible)."""
+    if rng is None:
+        return 0
+    if isinstance(rng, np.random.Generator):
+        return int(rng.integers(2**63))
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
+        return int(rng)
+    raise InputError(f"rng must be a numpy Generator, a non-negative int or None, got {rng!r}")
+
+
+def item_rng(seed: int, role: str, name: str) -> np.random.Generator:
+    """The generator of one item, from the seed, its role ("part"/"reference") and its name."""
+    return np.random.default_rng([seed, zlib.crc32(role.encode()), zlib.crc32(name.encode())])
+
+
+def _scaled(sq: Superquadric, factor: float) -> Superquadric:
+    if factor == 1.0:
+        return sq
+    return Superquadric(
+        scales=sq.scales * factor,
+        exponents=sq.exponents,
+        rotation=sq.rotation,
+        translation=sq.translation * factor,
+        taper=sq.taper,
+    )
+
+
+def prepare(
+    name: str,
+    item: ArrayLike | Superquadric | Shape,
+    *,
+    what: str,
+    rng: np.random.Generator,
+    settings: PlannerSettings,
+    scale: float = 1.0,
+) -> Prepared:
+    """Fit (or take) the SQ of one item and subsample its cloud for Algorithm 2; lengths times ``scale``."""
+    start = time.perf_counter()
+    if isinstance(item, Superquadric):
+        item = Shape(superquadric=item)
+    elif not isinstance(item, Shape):
+        item = Shape(points=item)
+    sq = item.superquadric
+    status = "given"
+    if item.points is not None:
+        points = check_points(item.points, what) * scale
+    else:
+        points = None
+    if sq is None:
+        result = fit(points, rng=rng)
+        sq, status = result.superquadric, str(result.status)
+    else:
+        sq = _scaled(sq, scale)
+    if points is None:
+        points = sq.sample(settings.align_points, rng=rng)
+    else:
+        # Random order, so any prefix is a random subset (Align scores orientations on a prefix).
+        points = points[rng.permutation(len(points))[: settings.align_points]]
+    cloud = prepare_cloud(points, centre=sq.translation)
+    return Prepared(
+        name=name, superquadric=sq, cloud=cloud, fit_status=status, seconds=time.perf_counter() - start
+    )
+
+
+def part_items(parts: Mapping[str, object] | Sequence[object]) -> tuple[tuple[str, ...], list[object]]:
+    """Names and items of the candidate parts C.
+
+    ``parts`` is a mapping name -> item, a sequence of (name, item) pairs, or a sequence of items (named c1,
+    c2, ...).
+    """
+    if isinstance(parts, Mapping):
+        pairs = list(parts.items())
+    elif isinstance(parts, (str, bytes, np.ndarray)) or not isinstance(parts, Sequence):
+        raise InputError(
+            "parts must be a mapping name -> cloud/SQ, a sequence of (name, cloud/SQ) pairs or a sequence of "
+            f"clouds/SQs, got {type(parts).__name__}"
+        )
+    elif parts and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) for p in parts):
+        pairs = list(parts)
+    else:
+        pairs = [(f"c{i + 1}", item) for i, item in enumerate(parts)]
+    for name, _ in pairs:
+        if not isinstance(name, str) or not name:
+            raise InputError(f"part names must be non-empty strings, got {name!r}")
+    return tuple(name for name, _ in pairs), [item for _, item in pairs]
+
+
+def attachment_lists(
+    attachments: Mapping[str, Sequence[object]] | Sequence[Attachment] | None, names: Sequence[str]
+) -> dict[str, tuple[Attachment, ...]] | None:
+    """Known attachments A per part name (parts not mentioned have none); None when attachments are unknown.
+
+    ``attachments`` is a mapping part name -> sequence of :class:`Attachment` (or (3,) positions in the part's
+    own frame [m]), or a flat sequence of :class:`Attachment`, grouped by their ``part``.
+    """
+    if attachments is None:
+        return None
+    valid = set(names)
+
+    def unknown(name: object) -> InputError:
+        return InputError(f"attachments name unknown part {name!r}; valid parts: {', '.join(sorted(valid))}")
+
+    out: dict[str, list[Attachment]] = {name: [] for name in names}
+    if isinstance(attachments, Mapping):
+        for name, entries in attachments.items():
+            if name not in valid:
+                raise unknown(name)
+            if isinstance(entries, (str, bytes)) or not isinstance(entries, (Sequence, np.ndarray)):
+                raise InputError(f"attachments of part {name!r} must be a list, got {type(entries).__name__}")
+            for entry in entries:
+                if isinstance(entry, Attachment):
+                    if entry.part != name:
+                        raise InputError(f"attachment listed under part {name!r} names part {entry.part!r}")
+                    out[name].append(entry)
+                else:
+                    out[name].append(Attachment(part=name, position=entry))
+    else:
+        for entry in attachments:
+            if not isinstance(entry, Attachment):
+                raise InputError(
+                    f"a flat attachments list must hold Attachment objects, got {type(entry).__name__}"
+                )
+            if entry.part not in valid:
+                raise unknown(entry.part)
+            out[entry.part].append(entry)
+    return {name: tuple(entries) for name, entries in out.items()}
+
+
+def check_top(top: object) -> int | None:
+    if top is None:
+        return None
+    if isinstance(top, bool) or not isinstance(top, (int, np.integer)) or top < 1:
+        raise InputError(f"top must be an integer >= 1 or None, got {top!r}")
+    return int(top)
+
+
+def check_scale(value: object) -> float:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"reference_scale must be a number > 0, got {value!r}") from None
+    if not math.isfinite(number) or number <= 0:
+        raise InputError(f"reference_scale must be finite and > 0, got {value!r}")
+    return number
