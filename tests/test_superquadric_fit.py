@@ -7,7 +7,17 @@ import pytest
 from scipy.optimize import least_squares
 
 from toolmacgyver.errors import InputError
-from toolmacgyver.superquadric import FitOptions, Superquadric, _implicit, _lm, compare, fit, relative_chamfer
+from toolmacgyver.superquadric import (
+    FitOptions,
+    Superquadric,
+    _implicit,
+    _init,
+    _lm,
+    _search,
+    compare,
+    fit,
+    relative_chamfer,
+)
 from toolmacgyver.superquadric._rotation import matrix_from_quat_wxyz, so3_exp
 
 EXPONENT_TOL = 0.02
@@ -139,17 +149,7 @@ def test_fit_is_sound_on_noisy_partial_and_outlier_clouds(kind):
     truth = make_sq((0.04, 0.07, 0.12), (0.5, 1.4), seed=12)
     rng = np.random.default_rng(13)
     if kind == "half-view":
-        dense = truth.sample(4000, rng=rng)
-        view = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
-        local = truth.to_local(dense)  # outward normals of the untapered SQ: gradient of log F
-        e1, e2 = truth.exponents
-        u = np.abs(local) / truth.scales + 1e-12
-        gxy = (u[:, 0] ** (2 / e2) + u[:, 1] ** (2 / e2)) ** (e2 / e1 - 1)
-        grad = np.stack(
-            [gxy * u[:, 0] ** (2 / e2 - 1), gxy * u[:, 1] ** (2 / e2 - 1), u[:, 2] ** (2 / e1 - 1)], 1
-        )
-        normals = (np.sign(local) * grad / truth.scales) @ truth.rotation.T
-        cloud = dense[normals @ view > 0][:1000]
+        cloud = half_view(truth, np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8]), 1000, rng)
     else:
         cloud = truth.sample(1000, rng=rng)
         if kind == "noise":
@@ -252,3 +252,47 @@ def test_options_are_validated():
         FitOptions(max_points=5)
     with pytest.raises(InputError, match="min_scale < max_scale"):
         FitOptions(min_scale=1.0, max_scale=0.5)
+
+
+# -- search internals -----------------------------------------------------------------------------------------
+
+
+def half_view(truth: Superquadric, view: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Surface samples whose outward normal (gradient of log F, by central differences) faces ``view``."""
+    dense = truth.sample(4 * n, rng=rng)
+    h = 1e-7
+    grad = np.stack(
+        [
+            truth.log_inside_outside(dense + h * e) - truth.log_inside_outside(dense - h * e)
+            for e in np.eye(3)
+        ],
+        1,
+    )
+    return dense[grad @ view > 0][:n]
+
+
+def test_single_views_are_recognised_by_their_normals():
+    truth = make_sq((0.04, 0.07, 0.12), (0.5, 1.4), seed=24)
+    rng = np.random.default_rng(25)
+    full = truth.sample(300, rng=rng)
+    view = half_view(truth, np.array([0.2, 0.9, -0.4]) / np.linalg.norm([0.2, 0.9, -0.4]), 300, rng)
+    for cloud, expected in ((full, False), (view, True)):
+        normalised = (cloud - cloud.mean(axis=0)) / np.sqrt(((cloud - cloud.mean(axis=0)) ** 2).sum(1).mean())
+        theta, frames, partial, neighbours = _init.initial_guesses(normalised, min_scale=1e-3, max_scale=10.0)
+        assert partial is expected
+        assert theta.shape == (len(frames), 13) and neighbours.shape[0] == 300
+        assert np.allclose(frames @ np.swapaxes(frames, 1, 2), np.eye(3), atol=1e-12)
+
+
+def test_local_minima_are_told_from_noise():
+    truth = make_sq((0.4, 0.7, 1.2), (0.5, 1.4), seed=26)
+    rng = np.random.default_rng(27)
+    clean = truth.sample(300, rng=rng)
+    noisy = clean + rng.normal(scale=0.01 * np.linalg.norm(truth.scales), size=clean.shape)
+    theta = np.concatenate([np.log(truth.scales), truth.exponents, np.zeros(5), truth.translation])
+    frame = truth.rotation
+    wrong = theta.copy()
+    wrong[3] += 0.3  # a misfit: residuals coherent over the surface
+    for cloud, fit_theta, expected in ((clean, theta, False), (noisy, theta, False), (clean, wrong, True)):
+        _, neighbours = _init.oriented_normals(cloud - cloud.mean(axis=0))
+        assert _search.suspicious(fit_theta, frame, cloud, neighbours) is expected

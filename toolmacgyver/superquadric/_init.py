@@ -48,15 +48,16 @@ def principal_axes(cloud: np.ndarray) -> np.ndarray:
     return axes
 
 
-def oriented_normals(cloud: np.ndarray) -> np.ndarray:
-    """(n, 3) unit normals of a centred (n, 3) cloud by local PCA, oriented away from the centroid."""
+def oriented_normals(cloud: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) unit normals of a centred (n, 3) cloud by local PCA, oriented away from the centroid, and the
+    (n, k) indices of the neighbourhoods used (each point first)."""
     k = min(NORMAL_NEIGHBOURS, len(cloud))
     _, index = cKDTree(cloud).query(cloud, k=k)
     hood = cloud[index]
     hood = hood - hood.mean(axis=1, keepdims=True)
     _, vectors = np.linalg.eigh(np.einsum("nki,nkj->nij", hood, hood))
     normals = vectors[:, :, 0]
-    return normals * np.where(np.einsum("ni,ni->n", normals, cloud) < 0.0, -1.0, 1.0)[:, None]
+    return normals * np.where(np.einsum("ni,ni->n", normals, cloud) < 0.0, -1.0, 1.0)[:, None], index
 
 
 def _z_choices(axes: np.ndarray) -> list[np.ndarray]:
@@ -76,7 +77,7 @@ def initial_guesses(
     min_scale: float,
     max_scale: float,
     partial_exponents: tuple[tuple[float, float], ...] = ((1.0, 1.0),),
-) -> tuple[np.ndarray, np.ndarray, bool]:
+) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
     """Starting parameters for a centred, normalised (n, 3) cloud.
 
     A complete cloud starts from every candidate frame (points' and normals' principal axes, each axis as z)
@@ -92,21 +93,26 @@ def initial_guesses(
         Reference rotation of each start.
     partial : bool
         Whether the cloud looks like a single view.
+    neighbours : (n, k) int
+        Indices of each point's nearest neighbours (itself first).
     """
-    normals, mean_normal, partial = _view(cloud)
+    normals, mean_normal, partial, neighbours = _view(cloud)
     point_frames = np.array(_z_choices(principal_axes(cloud)))
     normal_frames = np.array(_z_choices(principal_axes(normals)))
     if partial:
         back = _back_centre(cloud, mean_normal)
         theta = np.vstack(
-            [_starts(cloud, normal_frames, back, exponents, min_scale, max_scale) for exponents in partial_exponents]
+            [
+                _starts(cloud, normal_frames, back, exponents, min_scale, max_scale)
+                for exponents in partial_exponents
+            ]
             + [_starts(cloud, point_frames, None, (1.0, 1.0), min_scale, max_scale)]
         )
         frames = np.vstack([normal_frames] * len(partial_exponents) + [point_frames])
     else:
         frames = _distinct_frames(np.vstack([point_frames, normal_frames]))
         theta = _starts(cloud, frames, None, (1.0, 1.0), min_scale, max_scale)
-    return theta, frames, partial
+    return theta, frames, partial, neighbours
 
 
 def rescue_guesses(
@@ -114,7 +120,7 @@ def rescue_guesses(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``count`` random frames (relative to the principal axes, so the fit still turns with the cloud), each
     started at the mid-range and, for a single view, also behind the visible surface; e = (1, 1)."""
-    _, mean_normal, partial = _view(cloud)
+    _, mean_normal, partial, _ = _view(cloud)
     quats = rng.normal(size=(count, 4))
     quats /= np.linalg.norm(quats, axis=1, keepdims=True)
     w, x, y, z = quats.T
@@ -129,15 +135,17 @@ def rescue_guesses(
     frames = principal_axes(cloud) @ turns
     theta = [_starts(cloud, frames, None, (1.0, 1.0), min_scale, max_scale)]
     if partial:
-        theta.append(_starts(cloud, frames, _back_centre(cloud, mean_normal), (1.0, 1.0), min_scale, max_scale))
+        theta.append(
+            _starts(cloud, frames, _back_centre(cloud, mean_normal), (1.0, 1.0), min_scale, max_scale)
+        )
     return np.vstack(theta), np.vstack([frames] * len(theta))
 
 
-def _view(cloud: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Oriented normals, their mean, and whether the cloud looks like a single view."""
-    normals = oriented_normals(cloud)
+def _view(cloud: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
+    """Oriented normals, their mean, whether the cloud looks like a single view, and the neighbourhoods."""
+    normals, neighbours = oriented_normals(cloud)
     mean_normal = normals.mean(axis=0)
-    return normals, mean_normal, bool(np.linalg.norm(mean_normal) >= PARTIAL_VIEW_MEAN_NORMAL)
+    return normals, mean_normal, bool(np.linalg.norm(mean_normal) >= PARTIAL_VIEW_MEAN_NORMAL), neighbours
 
 
 def _back_centre(cloud: np.ndarray, mean_normal: np.ndarray) -> np.ndarray:

@@ -41,16 +41,12 @@ class LMResult:
     """(B,) bool: abandoned because its cost fell far behind the best."""
 
 
-def cauchy_cost(r: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
-    """(B,) sum of ``c^2/2 log(1 + r^2 / c^2)`` over the last axis of (B, n) residuals, for one scale or one
-    per row; ``r^2 / 2`` where c = inf."""
-    c2 = np.broadcast_to(np.asarray(scale, dtype=float) ** 2, (r.shape[0],))
-    finite = np.isfinite(c2)
-    out = 0.5 * (r * r).sum(axis=1)
-    if finite.any():
-        c2f = c2[finite][:, None]
-        out[finite] = 0.5 * (c2f * np.log1p(r[finite] ** 2 / c2f)).sum(axis=1)
-    return out
+def cauchy_cost(r: np.ndarray, scale: float) -> np.ndarray:
+    """(B,) sum of ``c^2/2 log(1 + r^2 / c^2)`` over the last axis of (B, n) residuals; ``r^2 / 2`` if c = inf."""
+    if not np.isfinite(scale):
+        return 0.5 * (r * r).sum(axis=1)
+    c2 = scale * scale
+    return 0.5 * c2 * np.log1p(r * r / c2).sum(axis=1)
 
 
 def robust_scale(r: np.ndarray) -> np.ndarray:
@@ -73,8 +69,6 @@ def solve(
     xtol: float = 1e-6,
     give_up_after: int = 0,
     give_up_ratio: float = np.inf,
-    give_up_early: tuple[int, float] = (0, np.inf),
-    shared_scale: bool = True,
 ) -> LMResult:
     """Minimise the (Cauchy) cost of ``fun(theta)`` from B starting points at once.
 
@@ -85,7 +79,7 @@ def solve(
     theta0 : (B, p) float
         Starting points (clipped into the bounds).
     lower, upper : (p,) float
-        Bounds.
+        Bounds; a parameter with equal bounds is held.
     max_iterations : int
     robust : bool
         Cauchy loss (True) or plain least squares.
@@ -98,29 +92,15 @@ def solve(
     give_up_after, give_up_ratio : int, float
         From iteration ``give_up_after`` on, a restart whose cost exceeds ``give_up_ratio`` times the best one
         is dropped.
-    give_up_early : (int, float)
-        An earlier, looser threshold: from iteration ``give_up_early[0]`` on, restarts above ``give_up_early[1]``
-        times the best are dropped.
-    shared_scale : bool
-        One Cauchy scale for all restarts (True), or each its own (its loss then follows its own residuals);
-        the costs used to compare and drop restarts are always taken under the smallest scale.
     """
     theta = np.clip(theta0, lower, upper)
     batch, n_params = theta.shape
     if not np.any(lower < upper):  # nothing is free
         r, _ = fun(theta, False)
-        return LMResult(
-            theta=theta,
-            cost=cauchy_cost(r, np.inf),
-            loss_scale=np.inf,
-            iterations=np.zeros(batch, dtype=int),
-            converged=np.ones(batch, dtype=bool),
-            dropped=np.zeros(batch, dtype=bool),
-        )
+        none = np.zeros(batch, dtype=bool)
+        return LMResult(theta, cauchy_cost(r, np.inf), np.inf, np.zeros(batch, dtype=int), ~none, none)
     r, jac = fun(theta, True)
-    scale = np.clip(robust_scale(r), scale_floor, scale_ceiling) if robust else np.full(batch, np.inf)
-    if shared_scale:
-        scale = np.full(batch, scale.min())
+    scale = float(np.clip(robust_scale(r).min(), scale_floor, scale_ceiling)) if robust else np.inf
     cost = cauchy_cost(r, scale)
     lam = np.full(batch, LAMBDA_INITIAL)
     active = np.ones(batch, dtype=bool)
@@ -129,7 +109,7 @@ def solve(
     iterations = np.zeros(batch, dtype=int)
     eye = np.eye(n_params)
     for iteration in range(max_iterations):
-        weights = 1.0 / (1.0 + (r / scale[:, None]) ** 2) if robust else np.ones_like(r)
+        weights = 1.0 / (1.0 + (r / scale) ** 2) if robust else np.ones_like(r)
         jw = jac * weights[:, None, :]
         hess = jw @ np.swapaxes(jac, 1, 2)
         grad = (jw @ r[..., None])[..., 0]
@@ -150,41 +130,23 @@ def solve(
         if accept.all():
             theta, r, jac, cost = candidate, r_new, jac_new, cost_new
         elif accept.any():
-            theta[accept], r[accept], jac[accept], cost[accept] = (
-                candidate[accept],
-                r_new[accept],
-                jac_new[accept],
-                cost_new[accept],
-            )
+            theta[accept], r[accept], jac[accept] = candidate[accept], r_new[accept], jac_new[accept]
+            cost[accept] = cost_new[accept]
         lam = np.where(
             accept, np.maximum(lam * LAMBDA_DOWN, LAMBDA_MIN), np.minimum(lam * LAMBDA_UP, LAMBDA_MAX)
         )
         converged |= small | stalled
         active &= ~(small | stalled)
         if robust:
-            # The loss follows the residuals (and never widens); costs are re-evaluated under the new scale.
-            new_scale = np.clip(robust_scale(r), scale_floor, scale)
-            if shared_scale:
-                new_scale = np.full(batch, new_scale.min())
-            new_scale = np.where(active, new_scale, scale)
-            if np.any(new_scale < scale):
+            # The loss follows the best residuals; re-evaluate every cost under the new shared scale.
+            new_scale = float(np.clip(robust_scale(r).min(), scale_floor, scale))
+            if new_scale < scale:
                 scale = new_scale
                 cost = cauchy_cost(r, scale)
-        ratio = give_up_ratio if iteration + 1 >= give_up_after else np.inf
-        if iteration + 1 >= give_up_early[0]:
-            ratio = min(ratio, give_up_early[1])
-        if batch > 1 and np.isfinite(ratio):
-            common = cost if shared_scale else cauchy_cost(r, scale.min())
-            behind = active & (common > ratio * common.min())
+        if batch > 1 and iteration + 1 >= give_up_after:
+            behind = active & (cost > give_up_ratio * cost.min())
             dropped |= behind
             active &= ~behind
         if not active.any():
             break
-    return LMResult(
-        theta=theta,
-        cost=cauchy_cost(r, scale.min()),
-        loss_scale=float(scale.min()),
-        iterations=iterations,
-        converged=converged,
-        dropped=dropped,
-    )
+    return LMResult(theta, cost, scale, iterations, converged, dropped)

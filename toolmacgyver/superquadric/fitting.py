@@ -6,13 +6,15 @@
 3. Normalise: centre on the centroid and divide by the RMS radius, so tolerances and bounds are unit-free.
 4. Restarts (:mod:`._init`): the principal axes of the points and of the estimated normals, each axis in turn
    as the SQ z axis (the taper and e1 act along z); single-view clouds, recognised by their normals, also
-   start behind the visible surface and with several exponents.
+   start behind the visible surface and with several exponents. A flat or line-like cloud gets a thin SQ.
 5. Solve all restarts side by side by bounded Levenberg-Marquardt (:mod:`._lm`) with the analytic Jacobian of
    the radial residual (:mod:`._implicit`), under a Cauchy loss whose scale follows the residuals' MAD (robust
-   to outliers); restarts that fall far behind the best are dropped.
-6. Switching: re-start the best fit from its near-equivalent forms (other axis as z, the 45-degree form) and
-   keep a clearly better one (after Liu et al., CVPR 2022).
-7. Polish on the inliers (``|r| <= FitOptions.inlier_sigmas`` robust sigmas) of a fresh subsample by plain
+   to outliers); restarts that fall far behind the best are dropped (:mod:`._search`).
+6. Switching: re-start the best fit from its near-equivalent forms (other axis as z, the 45-degree form; for a
+   single view, untapered forms) and keep a clearly better one (after Liu et al., CVPR 2022).
+7. Rescue: a fit whose residuals are well above rounding and correlated between neighbours (a local minimum,
+   not noise) is challenged by random-frame restarts.
+8. Polish on the inliers (``|r| <= FitOptions.inlier_sigmas`` robust sigmas) of a fresh subsample by plain
    least squares, which removes the small bias the robust loss leaves.
 """
 
@@ -24,10 +26,9 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from . import _implicit, _init, _lm
+from . import _implicit, _init, _search
 from ._rotation import so3_exp
 from .canonical import canonical
 from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX, Superquadric
@@ -35,18 +36,11 @@ from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX, Superquadric
 FitStatus = Literal["converged", "max_iterations", "degenerate"]
 """``converged``: the optimiser stopped on a small relative cost change; ``max_iterations``: it ran out of
 iterations (the SQ is the best found); ``degenerate``: the cloud spans fewer than 3 dimensions (a line or a plane)
-and the SQ is a thin fit of it, at least ``FitOptions.min_scale`` thick."""
+and the SQ is a thin plate or needle over it, ``FitOptions.min_scale`` thick."""
 
 MIN_POINTS = _implicit.N_PARAMS
 RANK_TOL = 1e-6
 """A principal variance below this fraction of the largest marks the cloud as flat or line-like."""
-RESCUE_MIN_RESIDUAL = 1e-6
-"""Median |radial residual| (relative) above which a fit is checked for being a local minimum."""
-RESCUE_CORRELATION = 0.1
-"""Neighbour correlation of the residuals above which a fit counts as a local minimum (measured: at most 0.05
-for good fits of clouds with 1% noise; 0.15-0.63 for local minima on clean single views)."""
-SWITCH_GAIN = 0.999
-"""A switched fit replaces the current one when its cost is below this fraction of the current cost."""
 
 
 @dataclass(frozen=True)
@@ -77,8 +71,6 @@ class FitOptions:
     give_up_after: int = 6
     """From this iteration on, restarts whose cost exceeds ``give_up_ratio`` times the best are dropped."""
     give_up_ratio: float = 2.0
-    give_up_early: tuple[int, float] = (0, np.inf)
-    shared_scale: bool = True
     switch_give_up: tuple[int, float] = (6, 2.0)
     """``(give_up_after, give_up_ratio)`` for switching candidates, which may need longer to catch up."""
     rescue_restarts: int = 32
@@ -171,84 +163,6 @@ def _subsample(cloud: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarra
     return cloud[rng.choice(len(cloud), size=k, replace=False)]
 
 
-def _bounds(options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
-    lower = np.empty(_implicit.N_PARAMS)
-    upper = np.empty(_implicit.N_PARAMS)
-    lower[_implicit.SLICE_LOG_SCALES] = np.log(options.min_scale)
-    upper[_implicit.SLICE_LOG_SCALES] = np.log(options.max_scale)
-    lower[_implicit.SLICE_EXPONENTS], upper[_implicit.SLICE_EXPONENTS] = EXPONENT_MIN, EXPONENT_MAX
-    lower[_implicit.SLICE_ROTVEC], upper[_implicit.SLICE_ROTVEC] = -np.inf, np.inf
-    lower[_implicit.SLICE_TAPER], upper[_implicit.SLICE_TAPER] = -TAPER_MAX, TAPER_MAX
-    lower[_implicit.SLICE_TRANSLATION], upper[_implicit.SLICE_TRANSLATION] = (
-        -options.max_offset,
-        options.max_offset,
-    )
-    return lower, upper
-
-
-def _solve(
-    frames: np.ndarray,
-    points: np.ndarray,
-    theta: np.ndarray,
-    bounds: tuple[np.ndarray, np.ndarray],
-    options: FitOptions,
-    *,
-    max_iterations: int,
-    scale_ceiling: float = np.inf,
-    robust: bool = True,
-    coarse: bool = False,
-    give_up: tuple[int, float] | None = None,
-) -> tuple[_lm.LMResult, np.ndarray]:
-    """Batched LM on ``points``; with ``coarse``, the first ``FitOptions.coarse_iterations`` on a prefix of
-    ``FitOptions.coarse_points`` of them (the points are in random order), where most restarts are decided.
-
-    Returns the result for the restarts that reached the full solve, and their indices in ``theta``."""
-    give_up_after, give_up_ratio = give_up or (options.give_up_after, options.give_up_ratio)
-    settings = dict(
-        robust=robust,
-        scale_floor=options.loss_scale_floor,
-        ftol=options.ftol,
-        xtol=options.xtol,
-        give_up_ratio=give_up_ratio,
-        give_up_early=options.give_up_early,
-        shared_scale=options.shared_scale,
-    )
-    kept = np.arange(len(theta))
-    if coarse and len(theta) > 1 and options.coarse_iterations > 0 and len(points) > options.coarse_points:
-        first = _lm.solve(
-            _residual_fn(frames, points[: options.coarse_points]),
-            theta,
-            *bounds,
-            max_iterations=options.coarse_iterations,
-            scale_ceiling=scale_ceiling,
-            give_up_after=give_up_after,
-            **settings,
-        )
-        kept = np.flatnonzero(~first.dropped)
-        theta, frames = first.theta[kept], frames[kept]
-        scale_ceiling = min(scale_ceiling, 2.0 * first.loss_scale) if robust else scale_ceiling
-        give_up_after = max(give_up_after - options.coarse_iterations, 0)
-        max_iterations = max(max_iterations - options.coarse_iterations, 1)
-    return _lm.solve(
-        _residual_fn(frames, points),
-        theta,
-        *bounds,
-        max_iterations=max_iterations,
-        scale_ceiling=scale_ceiling,
-        give_up_after=give_up_after,
-        **settings,
-    ), kept
-
-
-def _residual_fn(frames: np.ndarray, points: np.ndarray) -> _lm.ResidualFn:
-    points_t = np.ascontiguousarray(points.T)
-
-    def fun(theta: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        return _implicit.radial_residual(theta, frames, points_t, jacobian=jacobian)
-
-    return fun
-
-
 def _distinct(points: np.ndarray) -> np.ndarray:
     """The distinct rows of (n, 3) points, in their original order (so the fit turns with the cloud)."""
     _, first = np.unique(points, axis=0, return_index=True)
@@ -280,7 +194,8 @@ def fit(
         Points [m], any frame; rows with NaN or inf are dropped. Partial (single-view) clouds, noise and a share
         of outliers are expected.
     rng : numpy.random.Generator or int or None
-        Randomness of the subsampling; the fit is deterministic for a given cloud and seed (default seed 0).
+        Randomness of the subsampling and of the rescue restarts; the fit is deterministic for a given cloud and
+        seed (default seed 0), and moves with any rigid motion of the cloud.
     options : FitOptions or None
 
     Returns
@@ -300,66 +215,64 @@ def fit(
     optimisation = _optimisation_set(evaluation, options, rng)
     centroid = optimisation.mean(axis=0)
     size = float(np.sqrt(((optimisation - centroid) ** 2).sum(axis=1).mean()))
-    if not size > 0.0:  # unreachable with 13 distinct points, kept for float underflow
-        raise InputError(f"points are too close together to fit (RMS radius {size:g} m)")
     normalised = (optimisation - centroid) / size
     variances, axes = np.linalg.eigh(normalised.T @ normalised)
     thin_axes = int(np.count_nonzero(variances < RANK_TOL * variances[2]))
-    lower, upper = _bounds(options)
-    partial = False
+    box = _search.bounds(options)
+    partial, neighbours = False, None
     if thin_axes:
-        # A plane or a line: fit in its principal frame (largest variance first), see _init.degenerate_guesses.
+        # A plane or a line: fit in its principal frame (largest variance first); see _init.degenerate_problem.
         basis = axes[:, ::-1] * [1.0, 1.0, np.linalg.det(axes[:, ::-1])]
-        normalised = normalised @ basis
-        theta0, frames, normalised, (lower, upper) = _init.degenerate_problem(
-            normalised, thin_axes=thin_axes, min_scale=options.min_scale, bounds=(lower, upper)
+        theta0, frames, normalised, box = _init.degenerate_problem(
+            normalised @ basis, thin_axes=thin_axes, min_scale=options.min_scale, bounds=box
         )
     else:
         basis = np.eye(3)
-        theta0, frames, partial = _init.initial_guesses(
+        theta0, frames, partial, neighbours = _init.initial_guesses(
             normalised,
             min_scale=options.min_scale,
             max_scale=options.max_scale,
             partial_exponents=options.partial_exponents,
         )
-    solved, kept = _solve(
+    solved, kept = _search.solve(
         frames,
         normalised,
         theta0,
-        (lower, upper),
+        box,
         options,
         max_iterations=options.max_iterations,
         scale_ceiling=options.loss_scale_ceiling,
         coarse=partial,
     )
-    frames = frames[kept]
     best = int(np.argmin(solved.cost))
-    theta, frame, scale = solved.theta[best], frames[best], solved.loss_scale
+    theta, frame, scale = solved.theta[best], frames[kept[best]], solved.loss_scale
     iterations, converged = int(solved.iterations[best]), bool(solved.converged[best])
 
     if not thin_axes:
-        theta, frame, scale, its, converged = _switch(theta, frame, scale, normalised, partial, (lower, upper), options)
-        iterations += its
-        if options.rescue_restarts and _suspicious(theta, frame, normalised):
-            rescued = _rescue(theta, frame, scale, normalised, (lower, upper), options, rng)
+        theta, frame, scale, its, switched = _search.switch(
+            theta, frame, scale, normalised, box, options, partial=partial
+        )
+        iterations, converged = iterations + its, converged if switched is None else switched
+        if options.rescue_restarts and _search.suspicious(theta, frame, normalised, neighbours):
+            rescued = _search.rescue(theta, frame, normalised, box, options, rng)
             if rescued is not None:
                 theta, frame, scale = rescued
-                theta, frame, scale, its, converged = _switch(
-                    theta, frame, scale, normalised, partial, (lower, upper), options
+                theta, frame, scale, its, _ = _search.switch(
+                    theta, frame, scale, normalised, box, options, partial=partial
                 )
                 iterations += its
 
     # Polish on the inliers of a fresh subsample, by plain least squares.
     eval_t = (((evaluation - centroid) / size) @ basis).T
     r_eval, _ = _implicit.radial_residual(theta[None], frame[None], eval_t, jacobian=False)
-    inliers = _inliers(r_eval[0], options)
+    inliers = _search.inliers(r_eval[0], options)
     polish_set = _subsample(eval_t.T[inliers], options.polish_points, rng)
     if len(polish_set) >= MIN_POINTS and options.polish_iterations > 0 and not thin_axes:
-        polished, _ = _solve(
+        polished, _ = _search.solve(
             frame[None],
             polish_set,
             theta[None],
-            (lower, upper),
+            box,
             options,
             max_iterations=options.polish_iterations,
             robust=False,
@@ -368,7 +281,7 @@ def fit(
         iterations += int(polished.iterations[0])
         converged = bool(polished.converged[0])
         r_eval, _ = _implicit.radial_residual(theta[None], frame[None], eval_t, jacobian=False)
-        inliers = _inliers(r_eval[0], options)
+        inliers = _search.inliers(r_eval[0], options)
 
     # Points inside a flat patch or on a line are within a1..a3 ~ 0 of the thin SQ's faces, not at their
     # (in-plane) radial distance from its rim.
@@ -385,94 +298,6 @@ def fit(
         n_points=len(cloud),
         n_points_used=len(optimisation),
     )
-
-
-def _switch(
-    theta: np.ndarray,
-    frame: np.ndarray,
-    scale: float,
-    points: np.ndarray,
-    partial: bool,
-    bounds: tuple[np.ndarray, np.ndarray],
-    options: FitOptions,
-) -> tuple[np.ndarray, np.ndarray, float, int, bool]:
-    """Switching: restart from the near-equivalent forms of the fit, side by side with the fit itself (which
-    makes costs comparable and lets candidates that fall behind it be dropped); keep one that ends clearly
-    lower, and repeat. Returns theta, frame, loss scale, iterations of the kept candidates, converged."""
-    iterations, converged = 0, True
-    for _ in range(options.switch_rounds):
-        cand_theta, cand_frames = _init.switch_candidates(theta, frame, partial=partial)
-        cand_theta, cand_frames = np.vstack([theta[None], cand_theta]), np.vstack([frame[None], cand_frames])
-        switched, kept = _solve(
-            cand_frames,
-            points,
-            cand_theta,
-            bounds,
-            options,
-            max_iterations=options.switch_iterations,
-            scale_ceiling=scale,
-            coarse=partial,
-            give_up=options.switch_give_up,
-        )
-        k = int(np.argmin(switched.cost))
-        if kept[k] == 0 or not switched.cost[k] < SWITCH_GAIN * _cost(theta, frame, points, switched.loss_scale):
-            break
-        theta, frame, scale = switched.theta[k], cand_frames[kept[k]], switched.loss_scale
-        iterations += int(switched.iterations[k])
-        converged = bool(switched.converged[k])
-    return theta, frame, scale, iterations, converged
-
-
-def _cost(theta: np.ndarray, frame: np.ndarray, points: np.ndarray, scale: float) -> float:
-    r, _ = _implicit.radial_residual(theta[None], frame[None], points.T, jacobian=False)
-    return float(_lm.cauchy_cost(r, scale)[0])
-
-
-def _suspicious(theta: np.ndarray, frame: np.ndarray, points: np.ndarray) -> bool:
-    """Whether a fit looks like a local minimum: residuals well above rounding that are correlated between
-    neighbouring points (a misfit is; noise and outliers are not)."""
-    r, _ = _implicit.radial_residual(theta[None], frame[None], points.T, jacobian=False)
-    r = r[0]
-    if np.median(np.abs(r)) <= RESCUE_MIN_RESIDUAL:
-        return False
-    _, index = cKDTree(points).query(points, k=min(9, len(points)))
-    correlation = float((r[:, None] * r[index[:, 1:]]).mean() / (r * r).mean())
-    return correlation > RESCUE_CORRELATION
-
-
-def _rescue(
-    theta: np.ndarray,
-    frame: np.ndarray,
-    scale: float,
-    points: np.ndarray,
-    bounds: tuple[np.ndarray, np.ndarray],
-    options: FitOptions,
-    rng: np.random.Generator,
-) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """Random-frame restarts beside a suspicious fit; the best of them if it ends clearly lower, else None."""
-    extra, extra_frames = _init.rescue_guesses(
-        points, options.rescue_restarts, rng=rng, min_scale=options.min_scale, max_scale=options.max_scale
-    )
-    cand_theta, cand_frames = np.vstack([theta[None], extra]), np.vstack([frame[None], extra_frames])
-    solved, kept = _solve(
-        cand_frames,
-        points,
-        cand_theta,
-        bounds,
-        options,
-        max_iterations=options.max_iterations,
-        scale_ceiling=options.loss_scale_ceiling,
-        coarse=True,
-    )
-    k = int(np.argmin(solved.cost))
-    if kept[k] == 0 or not solved.cost[k] < SWITCH_GAIN * _cost(theta, frame, points, solved.loss_scale):
-        return None
-    return solved.theta[k], cand_frames[kept[k]], solved.loss_scale
-
-
-def _inliers(r: np.ndarray, options: FitOptions) -> np.ndarray:
-    sigma = max(_lm.MAD_TO_SIGMA * float(np.median(np.abs(r))), options.loss_scale_floor)
-    return np.abs(r) <= options.inlier_sigmas * sigma
 
 
 def _to_superquadric(

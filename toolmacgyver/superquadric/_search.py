@@ -1,0 +1,213 @@
+"""The search stages of :func:`~.fitting.fit` on a normalised cloud: restarts, switching, rescue, polishing.
+
+All of them run the batched solver :func:`._lm.solve` on the radial residual (:mod:`._implicit`). Costs of the
+candidates of one stage are compared under one Cauchy scale; a stage keeps its best candidate only when it ends
+clearly below the incumbent (``SWITCH_GAIN``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import _implicit, _init, _lm
+from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX
+
+if TYPE_CHECKING:
+    from .fitting import FitOptions
+
+RESCUE_MIN_RESIDUAL = 1e-6
+"""Median |radial residual| (relative) above which a fit is checked for being a local minimum."""
+RESCUE_CORRELATION = 0.1
+"""Neighbour correlation of the residuals above which a fit counts as a local minimum (measured: at most 0.05
+for good fits of clouds with 1% noise; 0.15-0.63 for local minima on clean single views)."""
+SWITCH_GAIN = 0.999
+"""A candidate replaces the incumbent when its cost is below this fraction of the incumbent's."""
+
+Bounds = tuple[np.ndarray, np.ndarray]
+
+
+def bounds(options: FitOptions) -> Bounds:
+    """(13,) lower and upper bounds of the normalised parameters."""
+    lower = np.empty(_implicit.N_PARAMS)
+    upper = np.empty(_implicit.N_PARAMS)
+    lower[_implicit.SLICE_LOG_SCALES] = np.log(options.min_scale)
+    upper[_implicit.SLICE_LOG_SCALES] = np.log(options.max_scale)
+    lower[_implicit.SLICE_EXPONENTS], upper[_implicit.SLICE_EXPONENTS] = EXPONENT_MIN, EXPONENT_MAX
+    lower[_implicit.SLICE_ROTVEC], upper[_implicit.SLICE_ROTVEC] = -np.inf, np.inf
+    lower[_implicit.SLICE_TAPER], upper[_implicit.SLICE_TAPER] = -TAPER_MAX, TAPER_MAX
+    lower[_implicit.SLICE_TRANSLATION] = -options.max_offset
+    upper[_implicit.SLICE_TRANSLATION] = options.max_offset
+    return lower, upper
+
+
+def residual_fn(frames: np.ndarray, points: np.ndarray) -> _lm.ResidualFn:
+    """``fun(theta, jacobian)`` of the radial residual of (n, 3) points to SQs in (B, 3, 3) reference frames."""
+    points_t = np.ascontiguousarray(points.T)
+
+    def fun(theta: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        return _implicit.radial_residual(theta, frames, points_t, jacobian=jacobian)
+
+    return fun
+
+
+def solve(
+    frames: np.ndarray,
+    points: np.ndarray,
+    theta: np.ndarray,
+    box: Bounds,
+    options: FitOptions,
+    *,
+    max_iterations: int,
+    scale_ceiling: float = np.inf,
+    robust: bool = True,
+    coarse: bool = False,
+    give_up: tuple[int, float] | None = None,
+) -> tuple[_lm.LMResult, np.ndarray]:
+    """Batched LM of restarts ``theta`` (B, 13) in ``frames`` on (n, 3) ``points`` (in random order).
+
+    With ``coarse``, the first ``options.coarse_iterations`` run on the first ``options.coarse_points`` points,
+    which is where most restarts are dropped. Returns the result for the restarts that reached the full solve
+    and their indices in ``theta``.
+    """
+    give_up_after, give_up_ratio = give_up or (options.give_up_after, options.give_up_ratio)
+    settings = dict(
+        robust=robust,
+        scale_floor=options.loss_scale_floor,
+        ftol=options.ftol,
+        xtol=options.xtol,
+        give_up_ratio=give_up_ratio,
+    )
+    kept = np.arange(len(theta))
+    if coarse and len(theta) > 1 and options.coarse_iterations > 0 and len(points) > options.coarse_points:
+        first = _lm.solve(
+            residual_fn(frames, points[: options.coarse_points]),
+            theta,
+            *box,
+            max_iterations=options.coarse_iterations,
+            scale_ceiling=scale_ceiling,
+            give_up_after=give_up_after,
+            **settings,
+        )
+        kept = np.flatnonzero(~first.dropped)
+        theta, frames = first.theta[kept], frames[kept]
+        if robust:
+            scale_ceiling = min(scale_ceiling, 2.0 * first.loss_scale)
+        give_up_after = max(give_up_after - options.coarse_iterations, 0)
+        max_iterations = max(max_iterations - options.coarse_iterations, 1)
+    result = _lm.solve(
+        residual_fn(frames, points),
+        theta,
+        *box,
+        max_iterations=max_iterations,
+        scale_ceiling=scale_ceiling,
+        give_up_after=give_up_after,
+        **settings,
+    )
+    return result, kept
+
+
+def cost(theta: np.ndarray, frame: np.ndarray, points: np.ndarray, scale: float) -> float:
+    """Cauchy cost of one (13,) fit in its (3, 3) frame on (n, 3) points."""
+    r, _ = _implicit.radial_residual(theta[None], frame[None], points.T, jacobian=False)
+    return float(_lm.cauchy_cost(r, scale)[0])
+
+
+def _challenge(
+    theta: np.ndarray,
+    frame: np.ndarray,
+    candidates: tuple[np.ndarray, np.ndarray],
+    points: np.ndarray,
+    box: Bounds,
+    options: FitOptions,
+    **solve_args,
+) -> tuple[np.ndarray, np.ndarray, float, _lm.LMResult, int] | None:
+    """Solve candidates side by side with the incumbent (row 0); the winner if it ends clearly lower."""
+    cand_theta = np.vstack([theta[None], candidates[0]])
+    cand_frames = np.vstack([frame[None], candidates[1]])
+    result, kept = solve(cand_frames, points, cand_theta, box, options, **solve_args)
+    k = int(np.argmin(result.cost))
+    if kept[k] == 0 or not result.cost[k] < SWITCH_GAIN * cost(theta, frame, points, result.loss_scale):
+        return None
+    return result.theta[k], cand_frames[kept[k]], result.loss_scale, result, k
+
+
+def switch(
+    theta: np.ndarray,
+    frame: np.ndarray,
+    scale: float,
+    points: np.ndarray,
+    box: Bounds,
+    options: FitOptions,
+    *,
+    partial: bool,
+) -> tuple[np.ndarray, np.ndarray, float, int, bool | None]:
+    """Switching (after Liu et al., CVPR 2022): re-start the fit from its near-equivalent forms
+    (:func:`._init.switch_candidates`), keep one that ends clearly lower, and repeat.
+
+    Returns theta, frame, loss scale, iterations of the kept candidates, and whether the last kept candidate
+    converged (None if none was kept).
+    """
+    iterations, converged = 0, None
+    for _ in range(options.switch_rounds):
+        won = _challenge(
+            theta,
+            frame,
+            _init.switch_candidates(theta, frame, partial=partial),
+            points,
+            box,
+            options,
+            max_iterations=options.switch_iterations,
+            scale_ceiling=scale,
+            coarse=partial,
+            give_up=options.switch_give_up,
+        )
+        if won is None:
+            break
+        theta, frame, scale, result, k = won
+        iterations += int(result.iterations[k])
+        converged = bool(result.converged[k])
+    return theta, frame, scale, iterations, converged
+
+
+def suspicious(theta: np.ndarray, frame: np.ndarray, points: np.ndarray, neighbours: np.ndarray) -> bool:
+    """Whether a fit looks like a local minimum: residuals well above rounding that are correlated between
+    neighbouring points ((n, k) indices, each point first); a misfit's are, noise's and outliers' are not."""
+    r, _ = _implicit.radial_residual(theta[None], frame[None], points.T, jacobian=False)
+    r = r[0]
+    if np.median(np.abs(r)) <= RESCUE_MIN_RESIDUAL:
+        return False
+    return float((r[:, None] * r[neighbours[:, 1:]]).mean() / (r * r).mean()) > RESCUE_CORRELATION
+
+
+def rescue(
+    theta: np.ndarray,
+    frame: np.ndarray,
+    points: np.ndarray,
+    box: Bounds,
+    options: FitOptions,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Random-frame restarts (:func:`._init.rescue_guesses`) beside a suspicious fit; the best of them if it
+    ends clearly lower, else None."""
+    won = _challenge(
+        theta,
+        frame,
+        _init.rescue_guesses(
+            points, options.rescue_restarts, rng=rng, min_scale=options.min_scale, max_scale=options.max_scale
+        ),
+        points,
+        box,
+        options,
+        max_iterations=options.max_iterations,
+        scale_ceiling=options.loss_scale_ceiling,
+        coarse=True,
+    )
+    return None if won is None else won[:3]
+
+
+def inliers(r: np.ndarray, options: FitOptions) -> np.ndarray:
+    """(n,) bool: residuals within ``options.inlier_sigmas`` robust sigmas (at least the loss floor)."""
+    sigma = max(_lm.MAD_TO_SIGMA * float(np.median(np.abs(r))), options.loss_scale_floor)
+    return np.abs(r) <= options.inlier_sigmas * sigma
