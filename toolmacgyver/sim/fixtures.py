@@ -15,6 +15,13 @@ from robosuite.utils.mjcf_utils import array_to_string, new_body, new_element, n
 LIFT_MARGIN = 0.005
 
 
+def _add_solid(body, name, visual_name, kind, size, colour, *, pos=(0, 0, 0), quat=(1, 0, 0, 0), **physics):
+    """A colliding geom (group 0, with ``physics`` attributes) and its visual twin (group 1) on ``body``."""
+    shape = {"type": kind, "size": size, "pos": pos, "quat": array_to_string(quat), "rgba": colour}
+    body.append(new_geom(name=name, group=0, **shape, **physics))
+    body.append(new_geom(name=visual_name, group=1, contype="0", conaffinity="0", **shape))
+
+
 def _body(parent, name, pos):
     body = new_body(name=name, pos=array_to_string(pos))
     parent.append(body)
@@ -64,20 +71,7 @@ class NailFixture(Fixture):
             [table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2] + half[2]]
         )
         block = _body(worldbody, "fixture_block", centre)
-        block.append(
-            new_geom(name="fixture_block_g", type="box", size=half, group=0, rgba=(0.45, 0.3, 0.2, 1))
-        )
-        block.append(
-            new_geom(
-                name="fixture_block_v",
-                type="box",
-                size=half,
-                group=1,
-                contype="0",
-                conaffinity="0",
-                rgba=(0.45, 0.3, 0.2, 1),
-            )
-        )
+        _add_solid(block, "fixture_block_g", "fixture_block_v", "box", half, (0.45, 0.3, 0.2, 1))
         standing = s.nail_exposed  # how far the nail sticks out of the block before the strike
         nail = _body(block, "fixture_nail", (0, 0, half[2] + standing - s.nail_length / 2))
         # The wood holds the nail: its weight is compensated (a soft friction constraint would let it creep
@@ -170,55 +164,22 @@ class BowlFixture(Fixture):
             quat = (np.cos(angle / 2), 0, 0, np.sin(angle / 2))
             geoms.append((f"wall{k}", "box", (t / 2, 0.55 * arc, s.depth / 2), pos, quat))
         for name, kind, size, pos, quat in geoms:
-            bowl.append(
-                new_geom(
-                    name=f"fixture_bowl_{name}",
-                    type=kind,
-                    size=size,
-                    pos=pos,
-                    quat=array_to_string(quat),
-                    group=0,
-                    rgba=colour,
-                )
-            )
-            bowl.append(
-                new_geom(
-                    name=f"fixture_bowl_{name}_v",
-                    type=kind,
-                    size=size,
-                    pos=pos,
-                    quat=array_to_string(quat),
-                    group=1,
-                    contype="0",
-                    conaffinity="0",
-                    rgba=colour,
-                )
+            _add_solid(
+                bowl, f"fixture_bowl_{name}", f"fixture_bowl_{name}_v", kind, size, colour, pos=pos, quat=quat
             )
         self._bean_starts = self._bean_layout(base)
         for k, start in enumerate(self._bean_starts):
             bean = _body(worldbody, f"fixture_bean{k}", start)
             bean.append(new_element("joint", name=f"fixture_bean{k}_joint", type="free", damping="0.0001"))
-            bean.append(
-                new_geom(
-                    name=f"fixture_bean{k}_g",
-                    type="sphere",
-                    size=(s.bean_radius,),
-                    group=0,
-                    rgba=(0.55, 0.3, 0.15, 1),
-                    mass=f"{s.bean_mass:.4g}",
-                    friction="0.8 0.005 0.0001",
-                )
-            )
-            bean.append(
-                new_geom(
-                    name=f"fixture_bean{k}_v",
-                    type="sphere",
-                    size=(s.bean_radius,),
-                    group=1,
-                    contype="0",
-                    conaffinity="0",
-                    rgba=(0.55, 0.3, 0.15, 1),
-                )
+            _add_solid(
+                bean,
+                f"fixture_bean{k}_g",
+                f"fixture_bean{k}_v",
+                "sphere",
+                (s.bean_radius,),
+                (0.55, 0.3, 0.15, 1),
+                mass=f"{s.bean_mass:.4g}",
+                friction="0.8 0.005 0.0001",
             )
         self._rim_z = base[2] + s.depth
 
@@ -313,32 +274,18 @@ class LettuceFixture(Fixture):
                 )
             )
         for name, kind, size, pos, quat, mass in shapes:
-            body.append(
-                new_geom(
-                    name=f"fixture_lettuce_{name}",
-                    type=kind,
-                    size=size,
-                    pos=pos,
-                    quat=array_to_string(quat),
-                    group=0,
-                    rgba=colour,
-                    mass=f"{mass:.4g}",
-                    friction=array_to_string(s.friction),
-                    condim="4",
-                )
-            )
-            body.append(
-                new_geom(
-                    name=f"fixture_lettuce_{name}_v",
-                    type=kind,
-                    size=size,
-                    pos=pos,
-                    quat=array_to_string(quat),
-                    group=1,
-                    contype="0",
-                    conaffinity="0",
-                    rgba=colour,
-                )
+            _add_solid(
+                body,
+                f"fixture_lettuce_{name}",
+                f"fixture_lettuce_{name}_v",
+                kind,
+                size,
+                colour,
+                pos=pos,
+                quat=quat,
+                mass=f"{mass:.4g}",
+                friction=array_to_string(s.friction),
+                condim="4",
             )
 
     def bind(self, model, part_bodies, gripper_geoms):

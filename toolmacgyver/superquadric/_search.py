@@ -184,25 +184,29 @@ def suspicious(theta: np.ndarray, frame: np.ndarray, points: np.ndarray, neighbo
 def rescue(
     theta: np.ndarray,
     frame: np.ndarray,
+    starts: tuple[np.ndarray, np.ndarray],
     points: np.ndarray,
     box: Bounds,
     options: FitOptions,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """Random-frame restarts (:func:`._init.rescue_guesses`) beside a suspicious fit; the best of them if it
-    ends clearly lower, else None."""
+    """A second, more patient search beside a suspicious fit: the first restarts ``starts`` again and random
+    frames (:func:`._init.rescue_guesses`), dropped only after ``options.rescue_give_up``. The best of them if
+    it ends clearly lower, else None."""
+    extra = _init.rescue_guesses(
+        points, options.rescue_restarts, rng=rng, min_scale=options.min_scale, max_scale=options.max_scale
+    )
     won = _challenge(
         theta,
         frame,
-        _init.rescue_guesses(
-            points, options.rescue_restarts, rng=rng, min_scale=options.min_scale, max_scale=options.max_scale
-        ),
+        (np.vstack([starts[0], extra[0]]), np.vstack([starts[1], extra[1]])),
         points,
         box,
         options,
         max_iterations=options.max_iterations,
         scale_ceiling=options.loss_scale_ceiling,
         coarse=True,
+        give_up=options.rescue_give_up,
     )
     return None if won is None else won[:3]
 

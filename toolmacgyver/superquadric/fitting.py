@@ -73,8 +73,11 @@ class FitOptions:
     give_up_ratio: float = 2.0
     switch_give_up: tuple[int, float] = (6, 2.0)
     """``(give_up_after, give_up_ratio)`` for switching candidates, which may need longer to catch up."""
-    rescue_restarts: int = 32
-    """Random-frame restarts tried when a fit looks like a local minimum (0: never)."""
+    rescue_restarts: int = 64
+    """Random-frame restarts tried, with the first restarts again, when a fit looks like a local minimum
+    (0: never)."""
+    rescue_give_up: tuple[int, float] = (15, 3.0)
+    """``(give_up_after, give_up_ratio)`` of the rescue search, more patient than the first."""
     coarse_points: int = 150
     """Restarts take their first ``coarse_iterations`` on this many of the optimisation points, ..."""
     coarse_iterations: int = 6
@@ -254,7 +257,7 @@ def fit(
         )
         iterations, converged = iterations + its, converged if switched is None else switched
         if options.rescue_restarts and _search.suspicious(theta, frame, normalised, neighbours):
-            rescued = _search.rescue(theta, frame, normalised, box, options, rng)
+            rescued = _search.rescue(theta, frame, (theta0, frames), normalised, box, options, rng)
             if rescued is not None:
                 theta, frame, scale = rescued
                 theta, frame, scale, its, _ = _search.switch(
