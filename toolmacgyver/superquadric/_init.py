@@ -14,7 +14,10 @@ rather than at its mid-range, so those restarts start at the back of the cloud a
 
 Switching (after Liu et al., CVPR 2022): a converged fit is re-started from the near-equivalent parameter sets
 of the canonical comparison (another axis as z with swapped exponents; the 45-degree turn with e2' = 2 - e2),
-which lets the optimiser leave the local minima that these near-equivalences create.
+which lets the optimiser leave the local minima that these near-equivalences create; a markedly tapered fit of
+a single view is also re-started untapered. A fit that still looks like a local minimum is challenged by random
+frames (:func:`rescue_guesses`). Flat and line-like clouds get a problem of their own
+(:func:`degenerate_problem`).
 """
 
 from __future__ import annotations
@@ -173,7 +176,7 @@ def _starts(
         centres = np.broadcast_to(centre, (len(frames), 3))
         half = np.percentile(np.abs(local - (centre @ frames)[:, None, :]), 100.0 - EXTENT_PERCENTILE, axis=1)
     theta = np.zeros((len(frames), _implicit.N_PARAMS))
-    theta[:, _implicit.SLICE_LOG_SCALES] = np.log(np.clip(half, 2.0 * min_scale, 0.5 * max_scale))
+    theta[:, _implicit.SLICE_LOG_SCALES] = np.log(np.clip(half, 2.0 * min_scale, max_scale))
     theta[:, _implicit.SLICE_EXPONENTS] = exponents
     theta[:, _implicit.SLICE_TRANSLATION] = centres
     return theta

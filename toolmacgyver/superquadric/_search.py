@@ -28,17 +28,24 @@ SWITCH_GAIN = 0.999
 Bounds = tuple[np.ndarray, np.ndarray]
 
 
-def bounds(options: FitOptions) -> Bounds:
-    """(13,) lower and upper bounds of the normalised parameters."""
+def bounds(options: FitOptions, *, radius: float, partial: bool) -> Bounds:
+    """(13,) lower and upper bounds of the normalised parameters, for a cloud of the given (robust) radius.
+
+    The scales and the centre are held near the data: a complete cloud contains its SQ's extent, a single view
+    only part of it. Without this, a wrong model (a part that is no SQ) can let the fit drift to a huge SQ whose
+    far-away surface passes near the points.
+    """
+    max_scale = (options.partial_max_scale if partial else options.max_scale) * radius
+    max_offset = (options.partial_max_offset if partial else options.max_offset) * radius
     lower = np.empty(_implicit.N_PARAMS)
     upper = np.empty(_implicit.N_PARAMS)
     lower[_implicit.SLICE_LOG_SCALES] = np.log(options.min_scale)
-    upper[_implicit.SLICE_LOG_SCALES] = np.log(options.max_scale)
+    upper[_implicit.SLICE_LOG_SCALES] = np.log(max(max_scale, 2.0 * options.min_scale))
     lower[_implicit.SLICE_EXPONENTS], upper[_implicit.SLICE_EXPONENTS] = EXPONENT_MIN, EXPONENT_MAX
     lower[_implicit.SLICE_ROTVEC], upper[_implicit.SLICE_ROTVEC] = -np.inf, np.inf
     lower[_implicit.SLICE_TAPER], upper[_implicit.SLICE_TAPER] = -TAPER_MAX, TAPER_MAX
-    lower[_implicit.SLICE_TRANSLATION] = -options.max_offset
-    upper[_implicit.SLICE_TRANSLATION] = options.max_offset
+    lower[_implicit.SLICE_TRANSLATION] = -max_offset
+    upper[_implicit.SLICE_TRANSLATION] = max_offset
     return lower, upper
 
 
@@ -194,7 +201,11 @@ def rescue(
     frames (:func:`._init.rescue_guesses`), dropped only after ``options.rescue_give_up``. The best of them if
     it ends clearly lower, else None."""
     extra = _init.rescue_guesses(
-        points, options.rescue_restarts, rng=rng, min_scale=options.min_scale, max_scale=options.max_scale
+        points,
+        options.rescue_restarts,
+        rng=rng,
+        min_scale=options.min_scale,
+        max_scale=float(np.exp(box[1][_implicit.SLICE_LOG_SCALES].min())),
     )
     won = _challenge(
         theta,

@@ -41,6 +41,9 @@ and the SQ is a thin plate or needle over it, ``FitOptions.min_scale`` thick."""
 MIN_POINTS = _implicit.N_PARAMS
 RANK_TOL = 1e-6
 """A principal variance below this fraction of the largest marks the cloud as flat or line-like."""
+RADIUS_PERCENTILE = 99.0
+"""The cloud's radius, to which the bounds of the scales and the centre are relative, is this percentile of
+the points' distances from the centroid (so a few outliers do not widen it)."""
 
 
 @dataclass(frozen=True)
@@ -73,10 +76,10 @@ class FitOptions:
     give_up_ratio: float = 2.0
     switch_give_up: tuple[int, float] = (6, 2.0)
     """``(give_up_after, give_up_ratio)`` for switching candidates, which may need longer to catch up."""
-    rescue_restarts: int = 64
+    rescue_restarts: int = 48
     """Random-frame restarts tried, with the first restarts again, when a fit looks like a local minimum
     (0: never)."""
-    rescue_give_up: tuple[int, float] = (15, 3.0)
+    rescue_give_up: tuple[int, float] = (10, 3.0)
     """``(give_up_after, give_up_ratio)`` of the rescue search, more patient than the first."""
     coarse_points: int = 150
     """Restarts take their first ``coarse_iterations`` on this many of the optimisation points, ..."""
@@ -89,19 +92,26 @@ class FitOptions:
     loss_scale_ceiling: float = 0.2
     """Largest Cauchy scale (relative): residuals beyond it count as outliers from the start."""
     min_scale: float = 1e-3
-    """Lower bound of every SQ scale (relative), the thickness a flat cloud gets."""
-    max_scale: float = 10.0
-    """Upper bound of every SQ scale (relative)."""
-    max_offset: float = 3.0
-    """Largest distance of the SQ centre from the centroid (relative)."""
+    """Lower bound of every SQ scale (relative to the RMS radius), the thickness a flat cloud gets."""
+    max_scale: float = 1.5
+    """Upper bound of every SQ scale of a complete cloud, relative to the cloud's radius (99th percentile of
+    the distances from the centroid), which contains the SQ's extent..."""
+    partial_max_scale: float = 3.0
+    """... and of a single view, which shows only part of it."""
+    max_offset: float = 0.5
+    """Largest offset of the SQ centre from the centroid (per coordinate, relative to the cloud's radius) for a
+    complete cloud..."""
+    partial_max_offset: float = 1.5
+    """... and for a single view, whose centroid lies towards the camera."""
 
     def __post_init__(self) -> None:
         for name in ("max_points", "polish_points", "max_eval_points", "max_iterations"):
             if getattr(self, name) < (MIN_POINTS if "points" in name else 1):
                 raise InputError(f"FitOptions.{name} is too small: {getattr(self, name)}")
-        if not 0.0 < self.min_scale < self.max_scale:
+        if not 0.0 < self.min_scale < min(self.max_scale, self.partial_max_scale):
             raise InputError(
-                f"FitOptions needs 0 < min_scale < max_scale, got {self.min_scale}, {self.max_scale}"
+                f"FitOptions needs 0 < min_scale < max_scale, partial_max_scale, got {self.min_scale}, "
+                f"{self.max_scale}, {self.partial_max_scale}"
             )
 
 
@@ -221,22 +231,26 @@ def fit(
     normalised = (optimisation - centroid) / size
     variances, axes = np.linalg.eigh(normalised.T @ normalised)
     thin_axes = int(np.count_nonzero(variances < RANK_TOL * variances[2]))
-    box = _search.bounds(options)
+    radius = float(np.percentile(np.linalg.norm(normalised, axis=1), RADIUS_PERCENTILE))
     partial, neighbours = False, None
     if thin_axes:
         # A plane or a line: fit in its principal frame (largest variance first); see _init.degenerate_problem.
         basis = axes[:, ::-1] * [1.0, 1.0, np.linalg.det(axes[:, ::-1])]
         theta0, frames, normalised, box = _init.degenerate_problem(
-            normalised @ basis, thin_axes=thin_axes, min_scale=options.min_scale, bounds=box
+            normalised @ basis,
+            thin_axes=thin_axes,
+            min_scale=options.min_scale,
+            bounds=_search.bounds(options, radius=radius, partial=False),
         )
     else:
         basis = np.eye(3)
         theta0, frames, partial, neighbours = _init.initial_guesses(
             normalised,
             min_scale=options.min_scale,
-            max_scale=options.max_scale,
+            max_scale=options.partial_max_scale * radius,
             partial_exponents=options.partial_exponents,
         )
+        box = _search.bounds(options, radius=radius, partial=partial)
     solved, kept = _search.solve(
         frames,
         normalised,
