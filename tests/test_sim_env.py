@@ -31,11 +31,14 @@ def test_robosuite_make_finds_the_environments_after_import():
         assert name in REGISTERED_ENVS
 
 
-def test_importing_toolmacgyver_does_not_import_robosuite():
+def test_geometry_and_planner_import_neither_robosuite_nor_rerun():
     import subprocess
     import sys
 
-    code = "import sys, toolmacgyver, toolmacgyver.scenario; print('robosuite' in sys.modules)"
+    code = (
+        "import sys, toolmacgyver, toolmacgyver.scenario, toolmacgyver.superquadric, toolmacgyver.segmentation, "
+        "toolmacgyver.planner, toolmacgyver.tools; print('robosuite' in sys.modules or 'rerun' in sys.modules)"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
 

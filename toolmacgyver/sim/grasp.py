@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from .magnets import glue_weld
+
 #: A finger may lose contact for this long [s] (a bounce on impact) before the assist lets go.
 CONTACT_GRACE = 0.05
 
@@ -83,15 +85,10 @@ class GraspAssist:
                 return
 
     def _engage(self, model: mujoco.MjModel, data: mujoco.MjData, part: str) -> None:
-        weld, body_a, body_b = self._welds[part], self._gripper, self._parts[part]
-        qa_inv, relative_pos, relative_quat = np.zeros(4), np.zeros(3), np.zeros(4)
-        mujoco.mju_negQuat(qa_inv, data.xquat[body_a])
-        mujoco.mju_rotVecQuat(relative_pos, data.xpos[body_b] - data.xpos[body_a], qa_inv)
-        mujoco.mju_mulQuat(relative_quat, qa_inv, data.xquat[body_b])
-        model.eq_data[weld, 0:3] = 0.0
-        model.eq_data[weld, 3:6] = relative_pos
-        model.eq_data[weld, 6:10] = relative_quat
-        model.eq_data[weld, 10] = 1.0
+        weld = self._welds[part]
+        glue_weld(
+            model, data, weld, self._gripper, self._parts[part]
+        )  # hold the part where the fingers closed
         data.eq_active[weld] = 1
         self.held, self._last_contact = part, float(data.time)
         self.events.append((float(data.time), "grasped", part))
