@@ -11,7 +11,9 @@ what the robot tries next.
 
 from __future__ import annotations
 
+import functools
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +40,13 @@ _AXIS_TARGET = np.abs(AXIS_CANDIDATES).argmax(axis=1)
 """(24, 3): under candidate c, the part's principal axis i goes to the component's axis _AXIS_TARGET[c, i]."""
 
 
+DENSE_MAX = 1024
+"""Clouds of up to this many points answer nearest-point queries with dense products (a few queries per
+point, as Align and the contacts ask, are faster so than with a k-d tree); larger ones use a k-d tree."""
+_BLOCK = 1 << 17
+"""Entries of one block of the (queries x points) matrix of the dense search."""
+
+
 @dataclass(frozen=True, eq=False)
 class Cloud:
     """A point cloud prepared for Algorithm 2, in its own frame.
@@ -54,8 +63,14 @@ class Cloud:
         Standard deviation [m] along each principal axis, decreasing.
     spacing : float
         Median nearest-neighbour distance [m].
-    tree : cKDTree
-        Over ``points``.
+    lifted : (4, k) float
+        Rows ``-2 (p - mean)`` and ``|p - mean|^2`` of the points p: ``[q - mean, 1] @ lifted`` is
+        ``|q - p|^2 - |q - mean|^2``, which ranks the points by their distance to q (the dense search).
+    mean : (3,) float
+        Mean of the points [m].
+    box : (2, 3) float
+        Middle and half-widths [m] of the box that holds the points, in coordinates ``points @ axes`` along the
+        principal axes: a point's distance to it bounds the point's distance to the cloud from below.
     """
 
     points: np.ndarray
@@ -63,11 +78,105 @@ class Cloud:
     axes: np.ndarray
     spreads: np.ndarray
     spacing: float
-    tree: cKDTree
+    lifted: np.ndarray
+    mean: np.ndarray
+    box: np.ndarray
+
+    @property
+    def dense(self) -> bool:
+        """Whether nearest-point queries use the dense search (up to :data:`DENSE_MAX` points) or the tree."""
+        return len(self.points) <= DENSE_MAX
+
+    @functools.cached_property
+    def tree(self) -> cKDTree:
+        """k-d tree over ``points`` (built on first use: only clouds larger than :data:`DENSE_MAX` need it)."""
+        return cKDTree(self.points)
+
+    def nearest(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest point of the cloud to each of (n, 3) query points (this cloud's frame).
+
+        Small clouds rank their points for a block of queries with one matrix product (:attr:`lifted`) and
+        compute the distance to the best one as scipy's k-d tree does: the same values. (Only points tied to
+        ~1e-17 m^2 may be picked otherwise than by the tree, at the same distance to round-off.)
+
+        Returns
+        -------
+        distance : (n,) float
+            Euclidean distance [m].
+        index : (n,) int
+            Row of the nearest point in ``points``.
+        """
+        queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
+        if not self.dense:
+            return self.tree.query(queries)
+        rows = max(1, _BLOCK // len(self.points))
+        if len(queries) <= rows:
+            index = (_lift(queries, self.mean) @ self.lifted).argmin(axis=1)
+        else:
+            index = np.concatenate(
+                [
+                    (_lift(queries[start : start + rows], self.mean) @ self.lifted).argmin(axis=1)
+                    for start in range(0, len(queries), rows)
+                ]
+            )
+        return _distance(queries, self.points[index]), index
+
+    def box_distance2(self, points: np.ndarray) -> np.ndarray:
+        """(n,) squared distance [m^2] of (n, 3) points (this cloud's frame) to :attr:`box`: at most their
+        squared distance to the nearest point of the cloud (up to round-off, ~1e-15 relative)."""
+        middle, half = self.box
+        excess = points @ self.axes
+        excess -= middle
+        np.abs(excess, out=excess)
+        excess -= half
+        np.maximum(excess, 0.0, out=excess)
+        return np.einsum("ij,ij->i", excess, excess)
+
+
+def _lift(queries: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """(n, 4) rows ``[q - mean, 1]``: their product with :attr:`Cloud.lifted` ranks the cloud's points."""
+    out = np.empty((len(queries), 4))
+    np.subtract(queries, mean, out=out[:, :3])
+    out[:, 3] = 1.0
+    return out
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) Euclidean distances of paired (n, 3) rows, summed in scipy's k-d tree's order (identical values)."""
+    d = a - b
+    np.multiply(d, d, out=d)
+    out = d[:, 0] + d[:, 1]
+    out += d[:, 2]
+    return np.sqrt(out, out=out)
 
 
 _SPACING_SAMPLE = 64
 """Points whose nearest-neighbour distances estimate a cloud's spacing."""
+
+
+def _covariance(centred: np.ndarray) -> np.ndarray:
+    """(3, 3) sample covariance of (k, 3) points: ``np.cov(centred.T)``'s arithmetic without its overhead."""
+    x = centred.T  # a fresh array (the caller's temporary): centred in place, as np.cov does
+    x -= (np.add.reduce(x, axis=1) / x.shape[1])[:, None]
+    out = np.dot(x, x.T)  # the same product np.cov takes (X with its transposed view)
+    out *= 1.0 / (x.shape[1] - 1)
+    return out
+
+
+def _triple_product(axes: np.ndarray) -> float:
+    """det of a (3, 3) matrix of column vectors, as the triple product a0 . (a1 x a2)."""
+    (a, b, c), (d, e, f), (g, h, i) = axes.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a 1-d float array (same result: the middle value, or the mean of the middle two)."""
+    n = len(values)
+    half = n // 2
+    if n % 2:
+        return float(np.partition(values, half)[half])
+    ordered = np.partition(values, (half - 1, half))
+    return (float(ordered[half - 1]) + float(ordered[half])) / 2.0
 
 
 def prepare_cloud(points: np.ndarray, centre: np.ndarray | None = None) -> Cloud:
@@ -78,22 +187,42 @@ def prepare_cloud(points: np.ndarray, centre: np.ndarray | None = None) -> Cloud
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
         raise InputError(f"Algorithm 2 needs an (k >= 4, 3) point cloud, got shape {points.shape}")
-    mean = points.mean(axis=0)
-    values, vectors = np.linalg.eigh(np.cov((points - mean).T))
+    mean = np.add.reduce(points, axis=0) / len(points)  # points.mean(axis=0), without its overhead
+    values, vectors = np.linalg.eigh(_covariance(points - mean))
     axes = vectors[:, ::-1].copy()  # decreasing variance
-    if np.linalg.det(axes) < 0:
+    if _triple_product(axes) < 0:
         axes[:, 2] *= -1.0
-    tree = cKDTree(points)
-    distance, _ = tree.query(points[:_SPACING_SAMPLE], k=2)  # points come in random order
-    spacing = float(np.median(distance[:, 1]))
-    return Cloud(
+    centred = points - mean
+    lifted = np.empty((4, len(points)))
+    np.multiply(centred.T, -2.0, out=lifted[:3])
+    lifted[3] = np.einsum("ij,ij->i", centred, centred)
+    centre = mean if centre is None else np.asarray(centre, dtype=np.float64)
+    local = axes.T @ points.T  # (3, k): coordinates along the axes
+    low, high = local.min(axis=1), local.max(axis=1)
+    cloud = Cloud(
         points=points,
-        centre=mean if centre is None else np.asarray(centre, dtype=np.float64),
+        centre=centre,
         axes=axes,
         spreads=np.sqrt(np.maximum(values[::-1], 0.0)),
-        spacing=spacing,
-        tree=tree,
+        spacing=math.nan,
+        lifted=lifted,
+        mean=mean,
+        box=np.array([0.5 * (low + high), 0.5 * (high - low)]),
     )
+    # The spacing needs the cloud's search; set once, before the cloud is handed out.
+    object.__setattr__(cloud, "spacing", _spacing(cloud, len(points[:_SPACING_SAMPLE])))
+    return cloud
+
+
+def _spacing(cloud: Cloud, count: int) -> float:
+    """Median distance [m] from the first ``count`` points (a random subset) to their nearest other point."""
+    sample = cloud.points[:count]
+    if not cloud.dense:
+        distance, _ = cloud.tree.query(sample, k=2)
+        return _median(distance[:, 1])
+    scores = _lift(sample, cloud.mean) @ cloud.lifted
+    scores[np.arange(count), np.arange(count)] = np.inf  # not the point itself
+    return _median(_distance(sample, cloud.points[scores.argmin(axis=1)]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,9 +291,9 @@ def align(part: Cloud, component: Cloud, settings: PlannerSettings) -> Alignment
     # Chamfer distance from a random subset of each cloud to the whole of the other, all candidates at once.
     k = settings.chamfer_points
     moved = np.einsum("qij,kj->qki", rotations, part.points[:k]) + translations[:, None, :]
-    forward, _ = component.tree.query(moved.reshape(-1, 3))
+    forward, _ = component.nearest(moved.reshape(-1, 3))
     back = np.einsum("qji,qkj->qki", rotations, component.points[None, :k] - translations[:, None, :])
-    backward, _ = part.tree.query(back.reshape(-1, 3))
+    backward, _ = part.nearest(back.reshape(-1, 3))
     q = len(rotations)
     chamfer = 0.5 * (forward.reshape(q, -1).mean(axis=1) + backward.reshape(q, -1).mean(axis=1))
     order = np.argsort(chamfer, kind="stable")

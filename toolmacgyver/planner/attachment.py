@@ -11,6 +11,7 @@ built only for the constructions a caller looks at.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -75,6 +76,8 @@ class AttachmentFit:
         self._alignments: dict[tuple[int, int], Alignment] = {}
         self._contacts: dict[tuple[int, int, int], Contact] = {}
         self._moved: dict[tuple[int, int], np.ndarray] = {}
+        self._pose_cache: dict[tuple[int, int], tuple[tuple[np.ndarray, float], ...]] = {}
+        self._place_cache: dict[tuple[int, int, int, int], tuple[np.ndarray, ...]] = {}
         # sides[j]: the (joint, side) pairs at which component j is joined.
         self.sides = [
             [(e, s) for e, joint in enumerate(joints) for s in (0, 1) if joint[s] == j]
@@ -141,16 +144,18 @@ class AttachmentFit:
             if count < degree:
                 continue  # too few attachments: one configuration, e_att = ∞
             index = np.flatnonzero(parts == part)
-            picks = list(itertools.permutations(range(count), degree))
-            tuples = np.array(picks, dtype=np.int64).reshape(len(picks), degree)
+            tuples = _picks(count, degree)
             moved = self.moved_attachments(part, j)  # (q, K, 3)
-            # gaps[r, s, q, a] = ||P_side − a moved by alignment q||  (ClosestAttachments, line 6)
-            gaps = np.linalg.norm(targets[index][:, :, None, None, :] - moved[None, None], axis=-1)
+            # gaps[r, s, q, a] = ||P_side − a moved by alignment q||  (ClosestAttachments, line 6), as
+            # np.linalg.norm(axis=-1) computes it
+            gaps = targets[index][:, :, None, None, :] - moved[None, None]
+            gaps *= gaps
+            gaps = np.sqrt(np.add.reduce(gaps, axis=-1))
             total = np.zeros((len(index), moved.shape[0], len(tuples)))
             for s in range(degree):
                 total += gaps[:, s][:, :, tuples[:, s]]
             best = total.argmin(axis=1)  # one pose of the part serves all its joints
-            cost[index, : len(tuples)] = np.take_along_axis(total, best[:, None, :], axis=1)[:, 0]
+            cost[index, : len(tuples)] = total.min(axis=1)  # the cost at ``best``
             pose[index, : len(tuples)] = best
             chosen[index, : len(tuples)] = tuples[None]
             counts[index] = len(tuples)
@@ -194,14 +199,13 @@ class AttachmentFit:
         self, assignment: Sequence[int], poses: Sequence[int], choice: Sequence[int] | None
     ) -> AttachmentPlan:
         """The plan of one configuration: transforms, and per joint P, the places and chosen attachments."""
-        aligns = [self.alignment(part, j) for j, part in enumerate(assignment)]
         joints = []
         for e, (j, k) in enumerate(self.joints):
-            contact = self.contact(e, assignment[j], assignment[k])
-            on = (contact.on_first, contact.on_second)
+            first, second = assignment[j], assignment[k]
+            contact = self.contact(e, first, second)
             places, picks, distances = [], [], []
             for s, c in enumerate((j, k)):
-                places.append(aligns[c].inverse(poses[c], on[s][None])[0])
+                places.append(self._places(e, first, second, s)[poses[c]])
                 pick = None if choice is None or choice[2 * e + s] < 0 else int(choice[2 * e + s])
                 picks.append(pick)
                 if choice is None:
@@ -209,8 +213,11 @@ class AttachmentFit:
                 elif pick is None:
                     distances.append(math.inf)
                 else:
-                    moved = aligns[c].apply(poses[c], self.attachments[assignment[c]][pick][None])[0]
-                    distances.append(float(np.linalg.norm(moved - contact.point)))
+                    moved = self.alignment(assignment[c], c).apply(
+                        poses[c], self.attachments[assignment[c]][pick][None]
+                    )[0]
+                    gap = moved - contact.point
+                    distances.append(math.sqrt(gap.dot(gap)))  # np.linalg.norm's arithmetic
             joints.append(
                 JointFit(
                     components=(j, k),
@@ -220,11 +227,41 @@ class AttachmentFit:
                     distances=(distances[0], distances[1]),
                 )
             )
+        chosen = [self._poses(part, j)[q] for j, (part, q) in enumerate(zip(assignment, poses, strict=True))]
         return AttachmentPlan(
-            reference_from_part=tuple(a.transform(q) for a, q in zip(aligns, poses, strict=True)),
-            alignment_error=tuple(float(a.chamfer[q]) for a, q in zip(aligns, poses, strict=True)),
+            reference_from_part=tuple(transform for transform, _ in chosen),
+            alignment_error=tuple(error for _, error in chosen),
             joints=tuple(joints),
         )
+
+    def _poses(self, part: int, component: int) -> tuple[tuple[np.ndarray, float], ...]:
+        """Per Align candidate q of the part: its (4, 4) reference_from_part (read-only) and Chamfer distance
+        [m], cached."""
+        key = (part, component)
+        out = self._pose_cache.get(key)
+        if out is None:
+            alignment = self.alignment(part, component)
+            transforms = np.zeros((len(alignment.rotations), 4, 4))  # Alignment.transform(q) for every q
+            transforms[:, :3, :3] = alignment.rotations
+            transforms[:, :3, 3] = alignment.translations
+            transforms[:, 3, 3] = 1.0
+            chamfer = alignment.chamfer.tolist()
+            out = self._pose_cache[key] = tuple(zip(_readonly(transforms), chamfer, strict=True))
+        return out
+
+    def _places(self, edge: int, first: int, second: int, side: int) -> tuple[np.ndarray, ...]:
+        """Per Align candidate q of the part at ``side`` of joint ``edge``: where the joint's contact lies on
+        that part, in its own frame [m] (read-only (3,)), cached; ``first``/``second``: the parts at the joint."""
+        key = (edge, first, second, side)
+        out = self._place_cache.get(key)
+        if out is None:
+            contact = self.contact(edge, first, second)
+            alignment = self.alignment((first, second)[side], self.joints[edge][side])
+            on = (contact.on_first, contact.on_second)[side]
+            # Alignment.inverse(q, on[None]) for every q: the same (1, 3) @ (3, 3) products, stacked
+            places = np.matmul(on[None, None, :] - alignment.translations[:, None, :], alignment.rotations)
+            out = self._place_cache[key] = tuple(_readonly(places[:, 0]))
+        return out
 
     def unknown(self, assignment: Sequence[int]) -> tuple[AttachmentPlan, ...]:
         """Alg. 2 with unknown attachments: P, as the ordered places to try (line 11).
@@ -244,7 +281,10 @@ class AttachmentFit:
                 on.append((contact.on_first, contact.on_second)[s])
             places = alignment.inverse_all(np.array(on).reshape(-1, 3))[: alignment.n_equivalent]  # (q, d, 3)
             # apart[q1][q2]: the largest distance between the places the two alignments give one joint.
-            apart = np.linalg.norm(places[:, None] - places[None], axis=-1).max(axis=-1, initial=0.0).tolist()
+            gaps = places[:, None] - places[None]
+            gaps *= gaps
+            # np.linalg.norm(axis=-1)'s arithmetic, without its overhead
+            apart = np.sqrt(np.add.reduce(gaps, axis=-1)).max(axis=-1, initial=0.0).tolist()
             kept = [0]
             for q in range(1, len(places)):
                 if len(kept) == cap:
@@ -253,11 +293,43 @@ class AttachmentFit:
                     kept.append(q)
             options.append(kept)
         errors = [aligns[j].chamfer[kept].tolist() for j, kept in enumerate(options)]
-        combos = sorted(
-            itertools.product(*(range(len(o)) for o in options)),
-            key=lambda c: (max(c, default=0), sum(errors[j][i] for j, i in enumerate(c))),
-        )
         return tuple(
             self.plan(assignment, [options[j][i] for j, i in enumerate(combo)], None)
-            for combo in combos[:cap]
+            for combo in _breadth_first([len(o) for o in options], errors, cap)
         )
+
+
+@functools.cache
+def _picks(count: int, degree: int) -> np.ndarray:
+    """(P, degree) int: the ordered choices of ``degree`` of ``count`` attachments (read-only, shared)."""
+    picks = list(itertools.permutations(range(count), degree))
+    return _readonly(np.array(picks, dtype=np.int64).reshape(len(picks), degree))
+
+
+def _breadth_first(
+    lengths: Sequence[int], errors: Sequence[Sequence[float]], cap: int
+) -> list[tuple[int, ...]]:
+    """The first ``cap`` combinations of one option per part (option i < lengths[j] for part j), ordered by
+    their largest option index, then by total error (``errors[j][i]``), then lexicographically.
+
+    Built level by level (largest index 0, 1, ...) and stopped once ``cap`` are found: the same order as
+    sorting the whole product, without enumerating it.
+    """
+    out: list[tuple[int, ...]] = []
+    for level in range(max(lengths, default=1)):
+        batch = [
+            c
+            for c in itertools.product(*(range(min(level + 1, n)) for n in lengths))
+            if max(c, default=0) == level
+        ]
+        # sort is stable: ties stay in lexicographic order
+        batch.sort(key=lambda c: sum(errors[j][i] for j, i in enumerate(c)))
+        out += batch
+        if len(out) >= cap:
+            break
+    return out[:cap]
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array

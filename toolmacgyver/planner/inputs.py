@@ -128,7 +128,9 @@ def prepare(
     sq = item.superquadric
     status = "given"
     if item.points is not None:
-        points = check_points(item.points, what) * scale
+        points = check_points(item.points, what)
+        if scale != 1.0:
+            points = points * scale
     else:
         points = None
     if sq is None:

@@ -232,6 +232,8 @@ class JointFit:
     distances : (float, float)
         ||P − a|| [m] for each side's chosen attachment (∞ when it has none, NaN when attachments are
         unknown).
+
+    The arrays are read-only: plans that share a joint or a pose share them.
     """
 
     components: tuple[int, int]
@@ -262,6 +264,8 @@ class AttachmentPlan:
         Chamfer distance [m] of each aligned part to its reference component (why this alignment).
     joints : tuple of JointFit
         One per neighbouring component pair of R.
+
+    The arrays are read-only: plans that share a pose share them.
     """
 
     reference_from_part: tuple[np.ndarray, ...]

@@ -60,6 +60,10 @@ def _proper_signed_permutations() -> np.ndarray:
 
 
 _AXIS_MAPS = _proper_signed_permutations()
+_ODD_ORDERS = {(0, 2, 1), (1, 0, 2), (2, 1, 0)}
+"""Orders of the three axes that are odd permutations (their permutation matrix has det -1)."""
+_FLIPS = ((1.0, 1.0, 1.0), (-1.0, -1.0, 1.0), (1.0, -1.0, -1.0), (-1.0, 1.0, -1.0))
+"""Diagonals of the sign flips that keep a frame right-handed; the last two also negate z (untapered only)."""
 
 
 class _Form(NamedTuple):
@@ -87,30 +91,30 @@ def canonical(sq: Superquadric) -> Superquadric:
     Superquadric
         Equal surface; a1 <= a2, Kx + Ky <= 0, and the frame closest to the world frame among the rest.
     """
-    rotation, scales = sq.rotation.copy(), sq.scales.copy()
-    taper = sq.taper.copy()
-    fully_symmetric = sq.exponents[0] == sq.exponents[1] and not np.any(taper)
-    if fully_symmetric:
+    rotation, scales, taper = sq.rotation, sq.scales, sq.taper
+    a1, a2, _ = scales.tolist()
+    k1, k2 = taper.tolist()
+    e1, e2 = sq.exponents.tolist()
+    untapered = k1 == 0.0 and k2 == 0.0
+    if e1 == e2 and untapered:  # fully symmetric
         order = np.argsort(scales, kind="stable")
         sq_from_new = np.eye(3)[:, order]
-        if np.linalg.det(sq_from_new) < 0:
+        if tuple(order.tolist()) in _ODD_ORDERS:  # det < 0
             sq_from_new[:, 0] *= -1.0  # a sign flip is a symmetry of every untapered SQ
         rotation, scales = rotation @ sq_from_new, scales[order]
-    elif scales[0] > scales[1] or (scales[0] == scales[1] and taper[0] > taper[1]):
+    elif a1 > a2 or (a1 == a2 and k1 > k2):
         rotation, scales, taper = rotation @ _SWAP_XY, scales[[1, 0, 2]], taper[[1, 0]]
-    if taper.sum() > 0 or (taper.sum() == 0 and taper[0] > 0):
+        k1, k2 = k2, k1
+    if k1 + k2 > 0 or (k1 + k2 == 0 and k1 > 0):
         rotation, taper = rotation @ _FLIP_X, -taper
-    flips = [np.eye(3), np.diag([-1.0, -1.0, 1.0])]
-    if not np.any(taper):
-        flips += [np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0])]
-    best = max(flips, key=lambda d: float(np.trace(rotation @ d)))
-    return Superquadric(
-        scales=scales,
-        exponents=sq.exponents,
-        rotation=rotation @ best,
-        translation=sq.translation,
-        taper=taper,
-    )
+    # Of the remaining sign flips (diagonal ±1 maps), the one whose frame is closest to the world frame: the
+    # largest trace of rotation @ diag(d), i.e. of the signed diagonal (ties: the first listed).
+    diagonal = np.diagonal(rotation).tolist()
+    flips = _FLIPS if untapered else _FLIPS[:2]
+    best = max(flips, key=lambda d: diagonal[0] * d[0] + diagonal[1] * d[1] + diagonal[2] * d[2])
+    if best != _FLIPS[0]:
+        rotation = rotation @ np.diag(best)
+    return Superquadric._trusted(scales, sq.exponents, rotation, sq.translation, taper)
 
 
 def _equivalence_factor(e2: float) -> float:
@@ -120,33 +124,40 @@ def _equivalence_factor(e2: float) -> float:
     return (np.sqrt(2.0) / 2.0 - 1.0) * e2 + 2.0 - np.sqrt(2.0) / 2.0
 
 
+def _new_z(new_z: int) -> np.ndarray:
+    """sq_from_new of the right-handed relabelling that makes old axis ``new_z`` the z axis."""
+    others = [i for i in range(3) if i != new_z]
+    sq_from_new = np.eye(3)[:, [*others, new_z]]
+    if np.linalg.det(sq_from_new) < 0:
+        sq_from_new[:, 0] *= -1.0
+    return sq_from_new
+
+
+_NEW_Z = (_new_z(0), _new_z(1))
+_NO_TAPER = np.zeros(2)
+_NO_TAPER.setflags(write=False)
+
+
 def _forms(sq: Superquadric) -> list[_Form]:
     """Canonical form of ``sq`` followed by its near-equivalent forms."""
     base = canonical(sq)
     bases = [base]
-    if abs(base.exponents[0] - base.exponents[1]) <= EXPONENT_SYM_TOL and np.all(
-        np.abs(base.taper) <= TAPER_SYM_TOL
-    ):
-        for new_z in (0, 1):  # old x or old y becomes the z axis
-            others = [i for i in range(3) if i != new_z]
-            sq_from_new = np.eye(3)[:, [*others, new_z]]
-            if np.linalg.det(sq_from_new) < 0:
-                sq_from_new[:, 0] *= -1.0
+    e1, e2 = base.exponents.tolist()
+    k1, k2 = base.taper.tolist()
+    if abs(e1 - e2) <= EXPONENT_SYM_TOL and abs(k1) <= TAPER_SYM_TOL and abs(k2) <= TAPER_SYM_TOL:
+        for sq_from_new in _NEW_Z:  # old x or old y becomes the z axis
             rotation, scales = _relabel(base, sq_from_new)
-            bases.append(canonical(Superquadric(scales, base.exponents, rotation, base.translation)))
+            relabelled = Superquadric._trusted(scales, base.exponents, rotation, base.translation, _NO_TAPER)
+            bases.append(canonical(relabelled))
     forms = [_Form(b.scales, b.exponents, b.taper, b.rotation) for b in bases]
     for b in bases:
-        a1, a2, a3 = b.scales
+        a1, a2, a3 = b.scales.tolist()
         if min(a1, a2) / max(a1, a2) >= EQUIVALENT_RATIO_MIN:
-            side = _equivalence_factor(float(b.exponents[1])) * min(a1, a2)
-            k = np.full(2, b.taper.mean())
+            b1, b2 = b.exponents.tolist()
+            side = _equivalence_factor(b2) * min(a1, a2)
+            k = np.full(2, sum(b.taper.tolist()) / 2.0)  # the mean taper
             forms.append(
-                _Form(
-                    np.array([side, side, a3]),
-                    np.array([b.exponents[0], 2.0 - b.exponents[1]]),
-                    k,
-                    b.rotation @ _TURN_45,
-                )
+                _Form(np.array([side, side, a3]), np.array([b1, 2.0 - b2]), k, b.rotation @ _TURN_45)
             )
     return forms
 

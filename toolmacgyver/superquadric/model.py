@@ -55,6 +55,13 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def _shared(array: np.ndarray) -> np.ndarray:
+    """A read-only float64 array: ``array`` itself when it is one already, else a frozen copy."""
+    if isinstance(array, np.ndarray) and array.dtype == np.float64 and not array.flags.writeable:
+        return array
+    return _frozen(np.array(array, dtype=np.float64))
+
+
 @dataclass(frozen=True, eq=False)
 class Superquadric:
     """An immutable, validated superquadric.
@@ -110,6 +117,31 @@ class Superquadric:
         set_(self, "translation", _frozen(_vector(self.translation, 3, "translation")))
 
     # -- construction -------------------------------------------------------------------------------------------
+    @classmethod
+    def _trusted(
+        cls,
+        scales: np.ndarray,
+        exponents: np.ndarray,
+        rotation: np.ndarray,
+        translation: np.ndarray,
+        taper: np.ndarray,
+    ) -> Superquadric:
+        """An SQ from parameters already known to be valid, without validating them again (internal use).
+
+        For SQs derived exactly from a validated one (axes relabelled, signs flipped, rotation multiplied by a
+        signed permutation): float64 arrays of the right shapes, finite and in range, ``rotation`` a proper
+        rotation to round-off. Read-only arrays are shared, writable ones copied; the rotation is stored as
+        given (no projection onto SO(3)).
+        """
+        out = object.__new__(cls)
+        set_ = object.__setattr__
+        set_(out, "scales", _shared(scales))
+        set_(out, "exponents", _shared(exponents))
+        set_(out, "rotation", _shared(rotation))
+        set_(out, "translation", _shared(translation))
+        set_(out, "taper", _shared(taper))
+        return out
+
     @classmethod
     def from_params(
         cls,
