@@ -117,3 +117,18 @@ def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["attempts"][0]["construction"] == record["construction"]
     assert summary["configurations"] == report.ranking.n_configurations
+
+
+@pytest.mark.slow
+def test_the_hammer_reproduces_the_paper_with_the_panda(tmp_path):
+    """Paper, section VI, known attachments: B+C ranks first and breaks on the blow; B+D, ranked second,
+    drives the nail. Every attempt is really built and tested; nothing in the scene says which will fail."""
+    report = run_build("hammer", BuildOptions(robot="Panda", seed=0, out_dir=tmp_path))
+    tried = [(a.construction, a.success) for a in report.attempts]
+    assert tried == [(("B", "C"), False), (("B", "D"), True)], [
+        (a.construction, a.reason) for a in report.attempts
+    ]
+    assert report.attempts[0].reason.startswith("strike: broke"), report.attempts[0].reason
+    broke = [e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke"]
+    assert broke and broke[0]["load"] > 10.0  # above the magnets' 10 N rating
+    assert not any(e["kind"] == "broke" for e in report.attempts[1].events if e["source"] == "magnet")

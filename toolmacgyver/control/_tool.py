@@ -6,8 +6,15 @@ from __future__ import annotations
 import numpy as np
 
 from .grasping import part_world_mesh
-from .motions import Arm, MotionResult
+from .motions import CLOSE, Arm, MotionResult, move_to
 from .primitives import tool_parts
+
+#: Every test first lifts the tool straight up until the grip is this high [m] above the table top (at least
+#: LIFT_CLEAR_MIN [m] up), at LIFT_CLEAR_SPEED [m/s], so that turning it for the test cannot sweep the action
+#: part (up to ~17 cm from the grip) through the table (see :func:`lift_clear`).
+LIFT_CLEAR_HEIGHT = 0.25
+LIFT_CLEAR_MIN = 0.05
+LIFT_CLEAR_SPEED = 0.15
 
 
 def holding_tool(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
@@ -17,6 +24,28 @@ def holding_tool(env, arm: Arm, handle_part: str, record) -> MotionResult | None
     if len(tool_parts(env, handle_part)) < 2:
         return record.result(False, f"broke: nothing is joined to the handle {handle_part}")
     return None
+
+
+def lift_clear(env, arm: Arm, height: float = LIFT_CLEAR_HEIGHT) -> MotionResult:
+    """Raise the just-built tool straight up, keeping its orientation, until the grip is ``height`` [m] above
+    the table top.
+
+    The action part was attached lying on the table. Turning the tool for a test from there drags that part
+    across the table, and a joint-space turn can sweep it into the table top: either loads the fresh joint
+    with far more than the test itself (a hammer head knocked off before the blow), so every test first
+    lifts the tool clear.
+    """
+    site = arm.site_pose
+    rise = max(LIFT_CLEAR_MIN, float(env.table_offset[2]) + height - site.position[2])
+    return move_to(
+        env,
+        site.translated([0.0, 0.0, rise]),
+        gripper=CLOSE,
+        arm=arm,
+        speed=LIFT_CLEAR_SPEED,
+        tolerance=0.02,
+        angle_tolerance=0.1,
+    )
 
 
 def intact(env, handle_part: str) -> bool:

@@ -10,7 +10,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._common import _part_pose
-from ._tool import PeakLoads, holding_tool, intact
+from ._tool import PeakLoads, holding_tool, intact, lift_clear
 from .grasping import part_world_mesh
 from .motions import CLOSE, Arm, MotionResult, move_to, waypoints
 from .pose import Pose, wxyz_from_rotation
@@ -22,7 +22,7 @@ BRACE_DEPTH = 0.005
 STRIKE_HEIGHT = 0.10
 STRIKE_DEPTH = 0.06
 #: Commanded speed of the blow [m/s] and the joint-speed bound of the controller meanwhile [rad/s].
-STRIKE_SPEED = 0.4
+STRIKE_SPEED = 0.3
 STRIKE_JOINT_SPEED = 8.0
 #: Speed [m/s] of the lift back to the ready pose between blows.
 MOVE_SPEED_UP = 0.3
@@ -30,7 +30,7 @@ MOVE_SPEED_UP = 0.3
 STRIKE_HOLD = 0.25
 #: Directions [deg] of the handle in the horizontal plane tried for the blow, relative to the line from the
 #: robot's base to the nail.
-STRIKE_HEADINGS_DEG = (90.0, -90.0, 60.0, -60.0, 120.0, -120.0, 30.0, -30.0, 0.0, 150.0, -150.0, 180.0)
+STRIKE_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0)
 
 
 def _strike_face(env, handle_part: str, grip: np.ndarray):
@@ -41,6 +41,13 @@ def _strike_face(env, handle_part: str, grip: np.ndarray):
     the head back across the handle; the face chosen is the one for which that push drives the head's
     material beside the handle (behind the joint, a lip) against the handle, so the head's shape braces the
     joint (:func:`_brace`). When neither does (a plain block), the end already facing down is used.
+
+    The blow is aimed at the face's point on the line through the centroid of the head's mesh vertices. For
+    a plain block that is the middle of the face; for an L-shaped head such as the hammer scene's D, whose
+    lip beside the handle carries half its corners, it lies near the joint, so the blow has a short lever on
+    the magnets. Measured in the hammer scene (build resets, seeds 0-2, Panda): the lip itself is not
+    touching the handle at the peak load; the shorter lever is what keeps D's joint at 5.6-6.4 N where C's
+    (struck mid-face, 2 cm from the joint) reaches 10-14 N against a 10 N rating.
     """
     tool = tool_parts(env, handle_part)
     heads = [p for p in tool if p != handle_part]
@@ -126,6 +133,9 @@ def strike(
     failed = holding_tool(env, arm, handle_part, record)
     if failed:
         return failed
+    cleared = lift_clear(env, arm)
+    if not cleared.ok and not cleared.reason.startswith("blocked"):
+        return record.result(False, f"{cleared.reason} (lifting the tool off the table)")
     data = env.sim.data._data
     nail_top = _nail_top(env)
     site = arm.site_pose
@@ -137,7 +147,7 @@ def strike(
     base = env.robots[0].base_pos if hasattr(env.robots[0], "base_pos") else np.zeros(3)
     radial = np.array([*(nail_top[:2] - np.asarray(base)[:2]), 0.0])
     radial /= np.linalg.norm(radial)
-    plans = []
+    plan = None
     for heading_deg in headings_deg:
         heading = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
         rotation = _tool_rotation(normal_part, handle_part_axis, heading)
@@ -148,14 +158,15 @@ def strike(
                 Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
             )
         if all(arm.reach(p).converged for p in poses):
-            plans.append((heading_deg, poses))
+            plan = (heading_deg, poses)
             break
-    if not plans:
+    if plan is None:
         return record.result(
             False, "unreachable: no heading of the handle puts the hammer's face over the nail"
         )
-    heading_deg, (above, ready, bottom) = plans[0]
-    for name, pose in (("above", above), ("ready", ready)):
+    heading_deg, (above, ready, bottom) = plan
+    turn = Pose(site.position, above.quat_wxyz)  # turn the tool over where it is, clear of the table
+    for name, pose in (("turn", turn), ("above", above), ("ready", ready)):
         moved = move_to(
             env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.05, settle_steps=30
         )
