@@ -7,12 +7,14 @@ import sys
 import numpy as np
 import pytest
 
-from toolmacgyver.build import BuildOptions, _outward_normal, reference_components, run_build
+from toolmacgyver.build import BuildOptions, _faces_near, _upright_box, reference_components, run_build
 from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import load_scenario
 
 #: A perceived cluster's centroid lies this close [m] (in the table plane) to its part's body.
 CENTROID_TOL = 0.03
+#: An upright box fitted to a dense cloud of a box matches its extents, faces and normals this closely.
+BOX_TOL = 2e-3
 
 
 @pytest.mark.parametrize(
@@ -39,14 +41,24 @@ def test_cli_rejects_an_unknown_scenario_in_one_line(tmp_path):
     assert "no_such_task" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_outward_normal_points_away_from_the_part():
-    rng = np.random.default_rng(2)
-    # the top face (z = 0.02) and the +x face (x = 0.1) of a box
-    top = np.column_stack([rng.uniform(-0.1, 0.1, 400), rng.uniform(-0.02, 0.02, 400), np.full(400, 0.02)])
-    side = np.column_stack([np.full(200, 0.1), rng.uniform(-0.02, 0.02, 200), rng.uniform(-0.02, 0.02, 200)])
-    cloud = np.vstack([top, side])
-    assert _outward_normal(cloud, np.array([0.0, 0.0, 0.02])) @ [0, 0, 1] > 0.99
-    assert _outward_normal(cloud, np.array([0.1, 0.0, 0.0])) @ [1, 0, 0] > 0.99
+def test_unknown_places_are_face_centres_of_the_upright_box_around_the_cloud():
+    """P is offered at the centre of the face it lies on, and at the neighbouring face near an edge; the
+    box follows a turned footprint; the bottom (on the table) is never offered."""
+    rng = np.random.default_rng(3)
+    turn = np.radians(25.0)
+    axes = np.array([[np.cos(turn), -np.sin(turn), 0.0], [np.sin(turn), np.cos(turn), 0.0], [0.0, 0.0, 1.0]])
+    half, centre = np.array([0.05, 0.02, 0.01]), np.array([0.1, -0.2, 0.81])
+    cloud = centre + (rng.uniform(-1, 1, (4000, 3)) * half) @ axes.T
+    box = _upright_box(cloud)
+    assert np.allclose(np.sort(box.half), np.sort(half), atol=BOX_TOL)
+    on_face = centre + axes @ [0.01, 0.019, 0.0]  # well inside the +v face
+    ((_, face_centre, normal),) = _faces_near(box, on_face)
+    assert abs(normal @ axes[:, 1]) > 1 - BOX_TOL and normal @ axes[:, 1] > 0
+    np.testing.assert_allclose(face_centre, centre + axes @ [0.0, 0.02, 0.0], atol=BOX_TOL)
+    near_edge = centre + axes @ [-0.049, 0.0, 0.0095]  # by the -u end and the top
+    assert [round(float(n[2])) for _, _, n in _faces_near(box, near_edge)] == [0, 1]
+    below = centre + axes @ [0.0, 0.0, -0.0099]  # on the bottom: offered at the nearest side instead
+    assert all(n[2] > -0.5 for _, _, n in _faces_near(box, below))
 
 
 def test_reference_components_put_the_grasp_part_first():
@@ -132,3 +144,26 @@ def test_the_hammer_reproduces_the_paper_with_the_panda(tmp_path):
     broke = [e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke"]
     assert broke and broke[0]["load"] > 10.0  # above the magnets' 10 N rating
     assert not any(e["kind"] == "broke" for e in report.attempts[1].events if e["source"] == "magnet")
+
+
+@pytest.mark.slow
+def test_the_spatula_reproduces_the_paper_with_the_panda(tmp_path):
+    """Paper, section VI: B+D is tried first (both of D's magnets) and its like poles refuse; C+D works."""
+    report = run_build("spatula", BuildOptions(robot="Panda", seed=0, out_dir=tmp_path))
+    constructions = [a.construction for a in report.attempts]
+    assert constructions[0] == ("B", "D") and constructions[-1] == ("C", "D"), constructions
+    assert report.success and report.constructions_tried == 2
+    first = [a for a in report.attempts if a.construction == ("B", "D")]
+    assert any("like poles" in a.reason for a in first), [a.reason for a in first]
+
+
+@pytest.mark.slow
+def test_unknown_attachments_find_a_working_spatula_within_four_constructions(tmp_path):
+    """Paper, section V.B / VI: without the magnets' places the robot tries the candidate points P of each
+    construction in turn; a working tool turns up within the first 4 constructions."""
+    report = run_build("spatula", BuildOptions(attachments="unknown", seed=0, out_dir=tmp_path))
+    assert report.success and report.constructions_tried <= 4
+    assert len(report.attempts) > report.constructions_tried  # several places per construction
+    lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
+    assert len(lines) == len(report.attempts)
+    assert all("held_point" in json.loads(line)["attachment"] for line in lines)

@@ -129,21 +129,21 @@ def test_strike_breaks_the_plain_head_and_the_braced_head_drives_the_nail(robot)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="known: the blade's magnet joint lets go (12.6 N) while sliding under the leaf; "
-    "issue 6 stays open for this",
-    strict=False,
-)
-def test_spatula_slides_and_lifts_with_the_blade_attached():
-    env = make_env("ToolConstructionSpatula", "Panda", seed=0)
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_spatula_slides_and_lifts_with_the_blade_attached(robot):
+    """C+D: the blade slides under the arched leaf and lifts it, resting on the blade; the joint holds."""
+    env = make_env("ToolConstructionSpatula", robot, seed=0)
     try:
         env.reset()
         arm, built = _build(env, "C", 0, "D", 1)
         assert built.ok, built.reason
         result = slide_and_lift(env, "C", arm=arm)
-        assert not result.reason.startswith("unreachable"), result.reason
-        assert _engaged(env, "C", "D") and result.details["lifted"]
-        assert result.ok == bool(env._check_success())
+        assert result.ok, result.reason
+        assert _engaged(env, "C", "D") and env.tool_intact() and result.details["lifted"]
+        assert result.details["on_tool"]
+        assert result.details["lettuce_height"] >= env.scenario.fixture.success_height
+        strength = min(m.strength for p in ("C", "D") for m in env.scenario.part(p).magnets)
+        assert 0 < max(result.details["peak_loads"].values()) < strength
     finally:
         env.close()
 

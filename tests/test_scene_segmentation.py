@@ -375,3 +375,23 @@ def test_params_reject_bad_values(field, value, match):
         SceneSegmentationParams(**{field: value})
     with pytest.raises(InputError, match=match):
         SceneSegmentationParams(**{field: value})
+
+
+def test_support_completion_gives_a_low_part_walls():
+    """A 4 mm plate, lower than the 5 mm wall spacing, still gets wall points between the table and its top:
+    without them its top and footprint fit a flat superquadric of any extent."""
+    from toolmacgyver.segmentation import complete_on_support
+    from toolmacgyver.segmentation.scene_support import MIN_WALL_LEVELS, SUPPORT_SPACING
+
+    rng = np.random.default_rng(3)
+    top = np.column_stack(
+        [rng.uniform(-0.05, 0.05, 3000), rng.uniform(-0.04, 0.04, 3000), np.full(3000, 0.804)]
+    )
+    added = complete_on_support(top, HORIZONTAL)[len(top) :]
+    heights = HORIZONTAL.signed_distance(added)
+    walls = added[heights > 1e-9]
+    assert heights.min() > -1e-9 and heights.max() < 0.004
+    outline = len(np.unique(np.floor(walls[:, :2] / SUPPORT_SPACING), axis=0))
+    assert outline > 0 and len(walls) >= MIN_WALL_LEVELS * outline
+    # walls stand on the outline only
+    assert not np.any((np.abs(walls[:, 0]) < 0.04) & (np.abs(walls[:, 1]) < 0.03))

@@ -168,3 +168,27 @@ def test_thresholds_adapt_to_a_noisy_camera(scene):
     assert len(fixed.parts) > len(geoms)  # without adapting, the table's noise turns into parts
     clean = segment_scene(frames[:1], rng=np.random.default_rng(0))
     assert clean.table_noise < 1e-4 and not clean.warnings
+
+
+def test_a_4mm_plate_is_found_with_the_simulator_thresholds():
+    """The spatula's blade: the defaults (for millimetre noise) take a 4 mm plate for the table; with the
+    exact-depth thresholds perception uses, it is its own pure cluster and the table stays flat."""
+    from toolmacgyver.sim.perception import SIM_SEGMENTATION
+
+    objects = [
+        make_object("blade", "box", (0.05, 0.04, 0.002), 0.05, 0.0, 0.1),
+        make_object("block", "box", (0.03, 0.02, 0.02), -0.15, 0.1, 0.3),
+    ]
+    frames, truths, geoms, _ = render(objects)
+    default = segment_scene(frames, rng=np.random.default_rng(0))
+    assert len(default.parts) == 1  # the block only: the plate is lost in the default margin
+    result = segment_scene(frames, params=SIM_SEGMENTATION, rng=np.random.default_rng(0))
+    assert result.ok and len(result.parts) == 2 and not result.warnings
+    truth = truth_of(result.cloud, truths)
+    owners = set()
+    for k in range(2):
+        values, counts = np.unique(truth[result.labels == k], return_counts=True)
+        assert counts.max() / counts.sum() >= PURITY_TOL
+        owners.add(int(values[counts.argmax()]))
+    assert owners == set(geoms)
+    assert np.degrees(np.arccos(result.table.normal[2])) < NORMAL_TOL_DEG

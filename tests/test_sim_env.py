@@ -217,3 +217,55 @@ def test_beans_count_only_when_carried_above_the_rim():
         assert len(fixture._bean_bodies) >= 10
     finally:
         env.close()
+
+
+#: The arched leaf's middle stands this close [m] to twice its rib radius above the table once settled.
+ARCH_TOL = 0.001
+
+
+def test_the_lettuce_arches_over_a_blade_wide_gap_between_its_ribs():
+    """The leaf rests on its two edge ribs: its middle stays clear of the table, and the blade D fits between
+    the ribs, so a blade can slide under it along them."""
+    env = _make("ToolConstructionSpatula", seed=0)
+    try:
+        env.reset()
+        model, data = env.sim.model._model, env.sim.data._data
+        for _ in range(20):
+            env.step(np.zeros(env.action_dim))
+        spec = env.scenario.fixture
+        body = model.body("fixture_lettuce").id
+        underside = data.xpos[body][2] - spec.size[2] - env.table_offset[2]
+        assert abs(underside - 2 * spec.rib_radius) < ARCH_TOL
+        ribs = [model.geom(f"fixture_lettuce_rib{k}").id for k in (0, 1)]
+        axes = [data.geom_xmat[g].reshape(3, 3)[:, 2] for g in ribs]
+        leaf_x = data.xmat[body].reshape(3, 3)[:, 0]
+        assert all(abs(a @ leaf_x) > 0.99 for a in axes)  # along the leaf's x axis
+        gap = abs(data.geom_xpos[ribs[0]][1] - data.geom_xpos[ribs[1]][1]) - 2 * spec.rib_radius
+        blade = 2 * min(env.scenario.part("D").size[:2])
+        assert gap > blade
+    finally:
+        env.close()
+
+
+def test_spatula_perception_finds_the_thin_blade():
+    """All four parts, the 4 mm plate D included, are named; a part taken off the table is reported missing."""
+    from toolmacgyver.sim.perception import perceive
+
+    env = _make("ToolConstructionSpatula", seed=0)
+    try:
+        env.reset()
+        for _ in range(20):
+            env.step(np.zeros(env.action_dim))
+        seen = perceive(env, rng=np.random.default_rng(0))
+        assert seen.ok and sorted(seen.clouds) == sorted(env.parts) and not seen.missing
+        d = seen.clouds["D"]
+        heights = seen.segmentation.table.signed_distance(d)
+        assert 0.003 < heights.max() < 0.005  # its 4 mm top, not the table
+        data = env.sim.data._data
+        adr = env._free_qpos(env.parts["D"])
+        data.qpos[adr : adr + 3] = [0.0, 0.0, -1.0]  # under the table
+        mujoco.mj_forward(env.sim.model._model, data)
+        gone = perceive(env, rng=np.random.default_rng(0))
+        assert gone.missing == ("D",) and not gone.ok
+    finally:
+        env.close()

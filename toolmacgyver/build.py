@@ -30,10 +30,20 @@ AttachmentMode = Literal["known", "unknown"]
 #: The grip site waits here while the camera looks: above the robot's side of the table, out of view [m],
 #: relative to the table top's centre.
 PARK_OFFSET = (-0.36, 0.0, 0.45)
+#: Control steps the scene settles for after parking, before the camera looks (a park that is already in
+#: place steps nothing, and the parts would be seen still dropping onto the table).
+SETTLE_STEPS = 10
 #: Points sampled on each reference component for fitting and alignment.
 REFERENCE_POINTS = 2000
-#: Neighbours used to estimate the outward surface normal at a candidate attachment point.
-NORMAL_NEIGHBOURS = 30
+#: With unknown attachments each construction takes several attempts (one per place tried), so the default
+#: attempt budget is the scenario's ``max_attempts`` times this.
+UNKNOWN_ATTEMPTS_FACTOR = 4
+#: Unknown attachments: a face's place is the outermost cloud point within this distance [m] of the line
+#: through the face's centre along its normal (see :func:`_surface`).
+SURFACE_RADIUS = 0.008
+#: Unknown attachments: a point P within this fraction of the largest normalised coordinate of the face it
+#: is on is also offered at the neighbouring face (P near an edge).
+EDGE_FRACTION = 0.75
 
 
 @dataclass(frozen=True)
@@ -206,9 +216,11 @@ def run_build(
         rng = np.random.default_rng(options.seed)
         seen = perceive(env, rng=rng)
         if not seen.ok:
+            missing = f"did not find part(s) {', '.join(seen.missing)}; " if seen.missing else ""
             raise InputError(
-                f"perception found {len(seen.segmentation.parts)} clusters ({seen.segmentation.status}); named "
-                f"{sorted(seen.clouds)} of parts {sorted(env.parts)}: check the camera and the part placements"
+                f"perception {missing}found {len(seen.segmentation.parts)} clusters "
+                f"({seen.segmentation.status}); named {sorted(seen.clouds)} of parts {sorted(env.parts)}: "
+                "check the camera and the part placements"
             )
         lap("perceive")
         if on_perception is not None:
@@ -219,29 +231,22 @@ def run_build(
         lap("rank")
         if on_ranking is not None:
             on_ranking(ranking)
-        limit = options.max_attempts or spec.build.max_attempts
+        limit = options.max_attempts or spec.build.max_attempts * (
+            UNKNOWN_ATTEMPTS_FACTOR if options.attachments == "unknown" else 1
+        )
         attempts: list[Attempt] = []
         with log_path.open("a") as log:
             for rank_index, construction in enumerate(ranking):
                 if not math.isfinite(construction.e_const) or len(attempts) >= limit:
                     break  # the rest have a part without magnets (e_att = inf): nothing to attach
-                plans = construction.plans if options.attachments == "unknown" else construction.plans[:1]
-                for plan_index, plan in enumerate(plans):
+                places = _places(env, seen, construction, options.attachments)
+                for plan_index, (held, target) in enumerate(places):
                     if len(attempts) >= limit:
                         break
                     if on_attempt_start is not None:
                         on_attempt_start(len(attempts), construction)
                     attempt = _attempt(
-                        env,
-                        arm,
-                        spec,
-                        options,
-                        seen,
-                        construction,
-                        plan,
-                        rank_index,
-                        plan_index,
-                        len(attempts),
+                        env, spec, options, construction, held, target, rank_index, plan_index, len(attempts)
                     )
                     attempts.append(attempt)
                     log.write(json.dumps(attempt.to_dict()) + "\n")
@@ -300,6 +305,8 @@ def _park(env, arm) -> None:
 
     target = np.asarray(env.table_offset) + np.asarray(PARK_OFFSET)
     move_to(env, Pose(target, arm.site_pose.quat_wxyz), arm=arm)
+    for _ in range(SETTLE_STEPS):  # the parts are placed a little above the table: let them land first
+        arm.step(arm.commanded_pose)
 
 
 def reference_components(spec, *, rng: np.random.Generator) -> list[np.ndarray]:
@@ -352,9 +359,18 @@ def known_attachments(env) -> dict[str, list]:
 
 
 def _attempt(
-    env, arm, spec, options, seen, construction, plan, rank: int, plan_index: int, index: int
+    env,
+    spec,
+    options,
+    construction,
+    held: _AttachPoint,
+    target: _AttachPoint,
+    rank: int,
+    plan_index: int,
+    index: int,
 ) -> Attempt:
-    """Reset the scene, build ``construction`` by ``plan`` and test it.
+    """Reset the scene, build ``construction`` joining ``held`` (on the grasp part) to ``target`` (on the
+    action part) and test it.
 
     The robot picks the grasp part (the handle, r1) at its middle, brings its attachment point to the action
     part lying on the table until the magnets engage, and tests the tool without letting go: a handle hanging
@@ -378,9 +394,7 @@ def _attempt(
     _reset_scene(env, options.seed)
     arm = Arm(env)  # an Arm keeps the controller's last command: a fresh one after each reset
     attempt.seconds["reset"] = round(time.perf_counter() - started, 3)
-    joint = plan.joints[0]  # components (0, 1): the handle and the action part
-    held = _held(env, seen, handle, joint, side=0, attachments=options.attachments)
-    target = _target(env, seen, head, joint, side=1, attachments=options.attachments)
+    held = held.in_body_frame(env)  # the part's pose now: the scene's initial one
     attempt.attachment = {"held_part": handle, "target_part": head, **held.describe(), **target.describe()}
 
     def stage(name: str, result) -> bool:
@@ -425,6 +439,18 @@ class _AttachPoint:
     axis: np.ndarray | None
     role: str
 
+    def in_body_frame(self, env) -> _AttachPoint:
+        """A world point and axis (unknown attachments) in the body frame of ``self.part`` at its pose now;
+        a magnet index (known attachments) as it is."""
+        if isinstance(self.point, int | np.integer):
+            return self
+        from .control import Pose
+
+        position, quat_wxyz = env.part_pose(self.part)
+        rotation = Pose(position, quat_wxyz).rotation
+        axis = None if self.axis is None else rotation.T @ self.axis
+        return _AttachPoint(self.part, rotation.T @ (np.asarray(self.point) - position), axis, self.role)
+
     def describe(self) -> dict[str, Any]:
         if isinstance(self.point, int | np.integer):
             return {f"{self.role}_magnet": int(self.point)}
@@ -434,38 +460,126 @@ class _AttachPoint:
         }
 
 
-def _outward_normal(cloud: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """The surface normal at ``point`` from its nearest cloud points, pointing away from the cloud's centre."""
-    nearest = cloud[np.argsort(np.linalg.norm(cloud - point, axis=1))[:NORMAL_NEIGHBOURS]]
-    normal = np.linalg.eigh(np.cov((nearest - nearest.mean(axis=0)).T))[1][:, 0]
-    return normal if normal @ (point - cloud.mean(axis=0)) >= 0 else -normal
+def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoint, _AttachPoint]]:
+    """Where to join the construction's grasp part (held) to its action part (target), in the order to try.
 
-
-def _target(env, seen, part: str, joint, *, side: int, attachments: str) -> _AttachPoint:
-    """The attachment point on the part lying on the table, in the world frame (its initial pose)."""
+    Known attachments: the magnets the ranking chose (one place). Unknown attachments (paper, section V.B):
+    the candidate attachment points P of every alignment, in the planner's order. A magnet has to sit flat
+    on a face, so each P is offered at the centre of the face of the part that P is on (and of the
+    neighbouring face too when P is near an edge, see :data:`EDGE_FRACTION`), facing out of it. The faces
+    are those of the part's upright bounding box: the parts lie on the table, so their sides are vertical and
+    the box follows the cloud's footprint (:func:`_upright_box`); the bottom faces the table and is never
+    offered. Each pair of faces is tried once.
+    """
     if attachments == "known":
-        k = joint.attachments[side]
-        site = env.sim.model._model.site(env.parts[part].magnet_sites[k]).id
+        joint = construction.plans[0].joints[0]  # components (0, 1): the handle and the action part
+        held_part, target_part = construction.parts[0], construction.parts[1]
+        k = joint.attachments[1]
+        site = env.sim.model._model.site(env.parts[target_part].magnet_sites[k]).id
         data = env.sim.data._data
-        return _AttachPoint(
-            part, data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy(), "target"
+        target = _AttachPoint(
+            target_part,
+            data.site_xpos[site].copy(),
+            data.site_xmat[site].reshape(3, 3)[:, 2].copy(),
+            "target",
         )
-    point = np.asarray(joint.points_part[side])  # the part's "own frame" is the perceived world frame
-    return _AttachPoint(part, point, _outward_normal(seen.clouds[part], point), "target")
+        return [(_AttachPoint(held_part, int(joint.attachments[0]), None, "held"), target)]
+    places, tried = [], set()
+    parts = construction.parts[:2]
+    boxes = {part: _upright_box(seen.clouds[part]) for part in parts}
+    first = [np.asarray(construction.plans[0].joints[0].points_part[side]) for side in (0, 1)]
+    for plan in [*construction.plans, None]:
+        sides = []
+        for side, role in ((0, "held"), (1, "target")):
+            part = parts[side]
+            if plan is not None:
+                faces = _faces_near(boxes[part], np.asarray(plan.joints[0].points_part[side]))
+            else:  # then every other face of the action part, nearest the first P first
+                faces = sorted(_all_faces(boxes[part]), key=lambda f: np.linalg.norm(f[1] - first[side]))
+                if role == "held":
+                    faces = _faces_near(boxes[part], first[side])
+            sides.append(
+                [
+                    (key, _AttachPoint(part, _surface(seen.clouds[part], point, normal), normal, role))
+                    for key, point, normal in faces
+                ]
+            )
+        for held_key, held in sides[0]:
+            for target_key, target in sides[1]:
+                if (held_key, target_key) not in tried:
+                    tried.add((held_key, target_key))
+                    places.append((held, target))
+    return places
 
 
-def _held(env, seen, part: str, joint, *, side: int, attachments: str) -> _AttachPoint:
-    """The attachment point on the part the robot carries: a magnet index, or a point in its body frame."""
-    if attachments == "known":
-        return _AttachPoint(part, int(joint.attachments[side]), None, "held")
-    from .control import Pose
+def _all_faces(box: _Box) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]]:
+    """The four sides and the top of ``box``: ``(key, centre (3,), outward normal (3,))``."""
+    faces = []
+    for axis, sign in ((0, 1), (0, -1), (1, 1), (1, -1), (2, 1)):
+        normal = sign * box.axes[:, axis]
+        faces.append(((axis, sign), box.centre + normal * box.half[axis], normal))
+    return faces
 
-    world = np.asarray(joint.points_part[side])
-    normal = _outward_normal(seen.clouds[part], world)
-    position, quat_wxyz = env.part_pose(part)
-    body = Pose(position, quat_wxyz)
-    rotation = body.rotation
-    return _AttachPoint(part, rotation.T @ (world - position), rotation.T @ normal, "held")
+
+def _surface(cloud: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The part's own surface on the line through a box face's ``centre`` (3,) along its ``normal`` (3,):
+    the outermost cloud point within :data:`SURFACE_RADIUS` of the line, moved onto it. A face recessed
+    inside the box (the corner of an L) is found where it is, not at the box."""
+    offsets = cloud - centre
+    along = offsets @ normal
+    lateral = np.linalg.norm(offsets - np.outer(along, normal), axis=1)
+    near = lateral < SURFACE_RADIUS
+    return centre + float(along[near].max()) * normal if near.any() else centre
+
+
+@dataclass(frozen=True)
+class _Box:
+    """An upright box: centre (3,) [m], axes (3, 3) (columns: two horizontal, then +z), half extents (3,)."""
+
+    centre: np.ndarray
+    axes: np.ndarray
+    half: np.ndarray
+
+
+def _upright_box(cloud: np.ndarray) -> _Box:
+    """The smallest-footprint box with vertical sides around a part's cloud (n, 3) lying on the table: the
+    footprint's minimum-area rectangle (over the directions of its convex hull's edges), its height from the
+    cloud's lowest to highest point."""
+    from scipy.spatial import ConvexHull
+
+    xy = cloud[:, :2]
+    hull = xy[ConvexHull(xy).vertices]
+    edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
+    best = None
+    for angle in np.unique(np.round(np.arctan2(edges[:, 1], edges[:, 0]) % (np.pi / 2), 9)):
+        u = np.array([np.cos(angle), np.sin(angle)])
+        v = np.array([-u[1], u[0]])
+        lo, hi = np.array([hull @ u, hull @ v]).min(axis=1), np.array([hull @ u, hull @ v]).max(axis=1)
+        area = float(np.prod(hi - lo))
+        if best is None or area < best[0]:
+            best = (area, u, v, lo, hi)
+    _, u, v, lo, hi = best
+    mid = (lo + hi) / 2
+    z_lo, z_hi = float(cloud[:, 2].min()), float(cloud[:, 2].max())
+    axes = np.column_stack([[*u, 0.0], [*v, 0.0], [0.0, 0.0, 1.0]])
+    centre = np.array([*(mid[0] * u + mid[1] * v), (z_lo + z_hi) / 2])
+    return _Box(centre, axes, np.array([*((hi - lo) / 2), (z_hi - z_lo) / 2]))
+
+
+def _faces_near(box: _Box, point: np.ndarray) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]]:
+    """The faces of ``box`` at ``point`` (3,) [m, world]: ``(key, centre (3,), outward normal (3,))`` of the
+    face whose normalised coordinate is largest, then of the next one when it reaches
+    :data:`EDGE_FRACTION` of it. The bottom (on the table) is never one of them."""
+    local = box.axes.T @ (point - box.centre) / box.half
+    order = [k for k in np.argsort(-np.abs(local)) if not (k == 2 and local[k] < 0)]
+    faces = []
+    for rank, axis in enumerate(order[:2]):
+        if rank == 1 and abs(local[axis]) < EDGE_FRACTION * abs(local[order[0]]):
+            break
+        sign = 1.0 if local[axis] >= 0 else -1.0
+        normal = sign * box.axes[:, axis]
+        faces.append(((int(axis), int(sign)), box.centre + normal * box.half[axis], normal))
+    return faces
 
 
 # -- helpers -----------------------------------------------------------------------------------------------

@@ -6,28 +6,37 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._common import _part_pose
-from ._tool import PeakLoads, head_geometry, holding_tool, intact
+from ._tool import PeakLoads, head_geometry, holding_tool, intact, lift_clear
 from .motions import CLOSE, Arm, MotionResult, move_to
 from .pose import Pose, wxyz_from_rotation
 
 #: The blade meets the table nose-down at this angle [deg], starts this far [m] short of the lettuce's
-#: near edge, slides this far [m] past its far edge, and lifts it this high [m].
+#: near edge, slides this far [m] past its far edge at SLIDE_SPEED [m/s], then lifts it this high [m]
+#: while turning level (nose-down LIFT_TILT_DEG [deg]) at LIFT_SPEED [m/s].
 SLIDE_TILT_DEG = 12.0
 SLIDE_START = 0.03
 SLIDE_PAST = 0.01
 SLIDE_SPEED = 0.08
 LIFT_HEIGHT = 0.09
+LIFT_TILT_DEG = 0.0
+LIFT_SPEED = 0.1
 #: The blade's lowest edge is pressed this far [m] below the table top while it slides.
 SLIDE_PRESS = 0.002
-SLIDE_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
+#: Slide directions tried, [deg] about the vertical from the leaf's rib axis (its x axis): the blade goes in
+#: under the arch between the ribs, from the side away from the robot's base first.
+SLIDE_HEADINGS_DEG = (0.0, 8.0, -8.0, 180.0, 172.0, -172.0)
+#: The blade first comes this high [m] above its start on the table.
+ABOVE = 0.06
+UP = np.array([0.0, 0.0, 1.0])
 
 
 def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Slide the held spatula's blade along the table under the lettuce, then level it and lift.
 
-    The blade is turned face up, nose down by :data:`SLIDE_TILT_DEG`, pointing at the lettuce; its lowest
-    edge is put on the table :data:`SLIDE_START` short of the lettuce and slid at :data:`SLIDE_SPEED` [m/s]
-    past its far edge, then the blade is levelled and lifted :data:`LIFT_HEIGHT`. ``ok`` is the
+    The tool is first lifted clear of the table (:func:`lift_clear`). The blade is turned face up, nose down
+    by :data:`SLIDE_TILT_DEG`, pointing along the leaf's ribs and centred on the leaf; its lowest edge is put
+    on the table :data:`SLIDE_START` short of the lettuce and slid at :data:`SLIDE_SPEED` [m/s] past its far
+    edge, under the arch, then the blade is levelled and lifted :data:`LIFT_HEIGHT`. ``ok`` is the
     environment's success check (lettuce lifted at least ``success_height`` and resting on the tool);
     ``details``: ``lettuce_height`` [m], ``on_tool``, ``peak_loads`` [N], ``heading_deg``.
     """
@@ -36,6 +45,9 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     failed = holding_tool(env, arm, handle_part, record)
     if failed:
         return failed
+    cleared = lift_clear(env, arm)
+    if not cleared.ok and not cleared.reason.startswith("blocked"):
+        return record.result(False, f"{cleared.reason} (lifting the tool off the table)")
     data, model = env.sim.data._data, env.sim.model._model
     lettuce = data.xpos[model.body("fixture_lettuce").id].copy()
     half = np.asarray(env.fixture.spec.size, dtype=float)
@@ -49,41 +61,52 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     points_part = part.inverse().apply(points)
     normal_part, handle_axis_part = part.rotation.T @ normal, part.rotation.T @ handle
     base = np.asarray(env.robots[0].base_pos)
-    radial = np.array([*(lettuce[:2] - base[:2]), 0.0])
-    radial /= np.linalg.norm(radial)
-    tilt = np.radians(SLIDE_TILT_DEG)
+    ribs = data.xmat[model.body("fixture_lettuce").id].reshape(3, 3)[:, 0]
+    ribs = np.array([ribs[0], ribs[1], 0.0]) / np.linalg.norm(ribs[:2])
+    if ribs @ (lettuce - base) < 0:
+        ribs = -ribs  # away from the robot first
+    source = np.column_stack([normal_part, handle_axis_part - (handle_axis_part @ normal_part) * normal_part])
+    source[:, 1] /= np.linalg.norm(source[:, 1])
+    reach = float(np.abs(half[:2] @ np.abs(ribs[:2])))  # the leaf's half length along the slide
+
+    def blade_rotation(forward: np.ndarray, tilt_deg: float) -> np.ndarray:
+        """The handle's rotation that puts the blade face up, nose down by ``tilt_deg``, along ``forward``."""
+        side = np.cross([0.0, 0.0, 1.0], forward)
+        tilt = Rotation.from_rotvec(side * np.radians(tilt_deg))
+        target = np.column_stack([tilt.apply([0.0, 0.0, 1.0]), tilt.apply(forward)])
+        return Rotation.align_vectors(target.T, source.T, weights=[10.0, 1.0])[0].as_matrix()
+
     plan = None
     for heading_deg in SLIDE_HEADINGS_DEG:
-        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(ribs)
         side = np.cross([0.0, 0.0, 1.0], forward)
-        tilted_forward = Rotation.from_rotvec(side * tilt).apply(forward)  # nose down
-        tilted_normal = Rotation.from_rotvec(side * tilt).apply([0.0, 0.0, 1.0])
-        source = np.column_stack(
-            [normal_part, handle_axis_part - (handle_axis_part @ normal_part) * normal_part]
-        )
-        source[:, 1] /= np.linalg.norm(source[:, 1])
-        poses = []
-        for up, ahead in ((0.06, 0.0), (0.0, 0.0), (0.0, 1.0)):
-            rotation = Rotation.align_vectors(
-                np.column_stack([tilted_normal, tilted_forward]).T, source.T, weights=[10.0, 1.0]
-            )[0].as_matrix()
-            world = points_part @ rotation.T
-            lead = world[np.argmax(world @ forward)]
-            lowest = world[:, 2].min()
-            reach = float(abs(half[:2] @ np.abs(forward[:2])))  # the lettuce's half length along the slide
-            start = lettuce - forward * (reach + SLIDE_START)
-            start[2] = table - SLIDE_PRESS
-            travel = 2 * reach + SLIDE_START + SLIDE_PAST
-            origin = start - [lead[0], lead[1], lowest] + forward * (ahead * travel) + [0, 0, up]
-            poses.append(
-                Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
-            )
+        rotation = blade_rotation(forward, SLIDE_TILT_DEG)
+        world = points_part @ rotation.T
+        lead = float(np.max(world @ forward))
+        lowest = float(world[:, 2].min())
+        centre = float(np.mean(world @ side))  # the blade's middle, across the slide, on the leaf's middle
+        start = float(lettuce @ forward) - reach - SLIDE_START  # where the blade's tip starts, along forward
+        travel = 2 * reach + SLIDE_START + SLIDE_PAST
+        # The handle's origin: the tip at the start, the blade's middle on the leaf's, its lowest edge pressed.
+        origin = (start - lead) * forward + (lettuce @ side - centre) * side
+        origin[2] = table - SLIDE_PRESS - lowest
+        slide_quat = wxyz_from_rotation(Rotation.from_matrix(rotation))
+        level_quat = wxyz_from_rotation(Rotation.from_matrix(blade_rotation(forward, LIFT_TILT_DEG)))
+        parts = [
+            Pose(origin + ABOVE * UP, slide_quat),  # above the start
+            Pose(origin, slide_quat),  # down on the table
+            Pose(origin + travel * forward, slide_quat),  # slid under the leaf
+            Pose(origin + travel * forward + LIFT_HEIGHT * UP, level_quat),  # lifted, level
+        ]
+        poses = [p.compose(part_from_site) for p in parts]
         if all(arm.reach(p).converged for p in poses):
             plan = (heading_deg, poses)
             break
     if plan is None:
-        return record.result(False, "unreachable: no heading puts the blade on the table before the lettuce")
-    heading_deg, (above, start_pose, end_pose) = plan
+        return record.result(
+            False, "unreachable: no heading puts the blade on the table before the lettuce, along its ribs"
+        )
+    heading_deg, (above, start_pose, end_pose, level) = plan
     peaks = PeakLoads(env)
     for name, pose, speed in (
         ("above", above, None),
@@ -94,9 +117,9 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
         moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
         if not moved.ok and not moved.reason.startswith("blocked"):
             return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
-    level = end_pose.translated([0.0, 0.0, LIFT_HEIGHT])
-    level = Pose(level.position, above.quat_wxyz)
-    lifted = move_to(env, level, gripper=CLOSE, arm=arm, speed=0.1, tolerance=0.02, angle_tolerance=0.08)
+    lifted = move_to(
+        env, level, gripper=CLOSE, arm=arm, speed=LIFT_SPEED, tolerance=0.02, angle_tolerance=0.08
+    )
     for _ in range(10):
         arm.step(arm.commanded_pose, CLOSE)
     loads = peaks.finish()

@@ -20,9 +20,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..superquadric import Superquadric, fit
+from ..superquadric import FitOptions, Superquadric, fit
 from .align import Cloud, prepare_cloud
 from .types import Attachment, PlannerSettings
+
+#: Fits of parts and reference components keep the Cauchy loss scale at least 10 % of the cloud's RMS
+#: radius. With the default floor, exact clouds (a simulated camera's; evenly sampled meshes) whose points
+#: nearly all lie on the faces drive the robust scale to ~0, the few points on a thin part's edges become
+#: outliers, and a 4 mm plate or a stick fits 2-3 times too long (measured: the spatula's 10 x 8 cm blade
+#: as 34 x 36 cm, the hammer's handle B at 0.16-0.27 m half length for 0.11).
+PART_FIT = FitOptions(loss_scale_floor=0.1)
 
 MIN_POINTS = 13
 """Fewest points of a cloud: one per SQ parameter (the fit's own minimum)."""
@@ -134,7 +141,7 @@ def prepare(
     else:
         points = None
     if sq is None:
-        result = fit(points, rng=rng)
+        result = fit(points, rng=rng, options=PART_FIT)
         sq, status = result.superquadric, str(result.status)
     else:
         sq = _scaled(sq, scale)

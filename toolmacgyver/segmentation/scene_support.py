@@ -18,6 +18,9 @@ from .scene_plane import Plane
 
 #: Grid spacing [m] of the added points (5 mm keeps them about as dense as a 640x480 view at 1 m).
 SUPPORT_SPACING = 0.005
+#: Wall points per outline cell at least, below its top: a part lower than the spacing (a 4 mm plate) still
+#: gets walls, without which its footprint and top fit a flat superquadric of any extent.
+MIN_WALL_LEVELS = 2
 
 
 def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -43,7 +46,8 @@ def complete_on_support(points: np.ndarray, plane: Plane, *, spacing: float = SU
     -------
     (n + k, 3) float
         The visible points followed by k added points: one per footprint cell on the plane, and columns of
-        points every ``spacing`` from the plane up to the highest point seen in each outline cell.
+        points every ``spacing`` (closer for a low cell: at least :data:`MIN_WALL_LEVELS` of them) from the
+        plane up to below the highest point seen in each outline cell.
     """
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
@@ -74,7 +78,8 @@ def complete_on_support(points: np.ndarray, plane: Plane, *, spacing: float = SU
     )
     walls = []
     for centre, height in zip(centres[outline], top[outline], strict=True):
-        levels = np.arange(spacing, height, spacing)
+        step = min(spacing, height / (MIN_WALL_LEVELS + 1))
+        levels = np.arange(1, int(np.ceil(height / step - 1e-9))) * step if step > 0 else np.zeros(0)
         if len(levels):
             walls.append(centre[None, :] + levels[:, None] * normal[None, :])
     return np.vstack([points, centres, *walls])

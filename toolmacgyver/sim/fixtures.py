@@ -252,7 +252,7 @@ class LettuceFixture(Fixture):
         s = self.spec
         half = np.asarray(s.size, dtype=float)
         rib = float(s.rib_radius)
-        # The body origin is the leaf's centre; the rib hangs below it along the leaf's y axis.
+        # The body origin is the leaf's centre; the ribs hang below its +y and -y edges along its x axis.
         self._rest = np.array(
             [table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2] + 2 * rib + half[2]]
         )
@@ -262,17 +262,18 @@ class LettuceFixture(Fixture):
         leaf_mass = s.mass * (0.85 if rib > 0 else 1.0)
         shapes = [("leaf", "box", half, (0.0, 0.0, 0.0), (1, 0, 0, 0), leaf_mass)]
         if rib > 0:
-            quat_y = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # cylinder axis z -> y
-            shapes.append(
-                (
-                    "rib",
-                    "cylinder",
-                    (rib, 0.9 * half[1]),
-                    (0.0, 0.0, -half[2] - rib),
-                    quat_y,
-                    s.mass - leaf_mass,
+            quat_x = (np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0)  # cylinder axis z -> x
+            for k, sign in enumerate((1.0, -1.0)):
+                shapes.append(
+                    (
+                        f"rib{k}",
+                        "cylinder",
+                        (rib, 0.9 * half[0]),
+                        (0.0, sign * (half[1] - rib), -half[2] - rib),
+                        quat_x,
+                        0.5 * (s.mass - leaf_mass),
+                    )
                 )
-            )
         for name, kind, size, pos, quat, mass in shapes:
             _add_solid(
                 body,

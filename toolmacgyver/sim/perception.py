@@ -4,6 +4,11 @@ The pipeline is the one a real robot runs (:func:`toolmacgyver.segmentation.segm
 plus the robot self-filter real systems apply from their own model: pixels where the camera sees the robot's
 links or gripper are dropped before segmentation. Clusters are named after the scenario's parts by their
 nearest part body (a one-to-one assignment): the names make logs readable; the ranking only uses the clouds.
+
+The simulated camera's depth is exact (the table's measured noise is about 0.03 mm), so the segmentation runs
+with a 1 mm table band and a 2 mm margin (:data:`SIM_SEGMENTATION`) instead of the defaults meant for a camera
+with millimetre noise (4 mm and 5 mm), which would take a 4 mm plate (the spatula's blade) for the table.
+A noisier camera still widens both, with a warning (``adapt_to_noise``).
 """
 
 from __future__ import annotations
@@ -15,10 +20,18 @@ import mujoco
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..segmentation import RGBDFrame, SceneSegmentation, complete_on_support, segment_scene
+from ..segmentation import (
+    RGBDFrame,
+    SceneSegmentation,
+    SceneSegmentationParams,
+    complete_on_support,
+    segment_scene,
+)
 
 #: A cluster farther than this [m] (in the table plane) from every part body is not named after a part.
 MAX_NAMING_DISTANCE = 0.06
+#: Segmentation thresholds for the simulator's exact depth [m]: parts 2 mm above the table are found.
+SIM_SEGMENTATION = SceneSegmentationParams(plane_threshold=0.001, plane_margin=0.002)
 
 
 @dataclass(frozen=True)
@@ -27,6 +40,8 @@ class ScenePerception:
 
     ``clouds`` are the visible points completed down to the table (the footprint and walls of
     :func:`toolmacgyver.segmentation.complete_on_support`); ``segmentation.parts`` keeps what the camera saw.
+    ``missing`` lists the scenario's parts that no cluster was named after (not seen, or merged with
+    another part).
     """
 
     frames: tuple[RGBDFrame, ...]
@@ -35,10 +50,17 @@ class ScenePerception:
     cluster_of: dict[str, int]
     unnamed_clusters: tuple[int, ...] = ()
     seconds: dict[str, float] = field(default_factory=dict)
+    missing: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
-        return self.segmentation.ok and len(self.clouds) == len(self.cluster_of) and bool(self.clouds)
+        """The segmentation found a table and every part has its own cloud."""
+        return (
+            self.segmentation.ok
+            and len(self.clouds) == len(self.cluster_of)
+            and bool(self.clouds)
+            and not self.missing
+        )
 
 
 def robot_geoms(env) -> np.ndarray:
@@ -70,13 +92,18 @@ def capture_frames(env, *, cameras: tuple[str, ...] | None = None, self_filter: 
 
 
 def perceive(
-    env, *, rng: np.random.Generator, cameras: tuple[str, ...] | None = None, self_filter: bool = True
+    env,
+    *,
+    rng: np.random.Generator,
+    cameras: tuple[str, ...] | None = None,
+    self_filter: bool = True,
+    params: SceneSegmentationParams = SIM_SEGMENTATION,
 ) -> ScenePerception:
-    """Capture, segment and name the part clouds of the current scene."""
+    """Capture, segment (with ``params``) and name the part clouds of the current scene."""
     start = time.perf_counter()
     frames = capture_frames(env, cameras=cameras, self_filter=self_filter)
     captured = time.perf_counter()
-    segmentation = segment_scene(frames, rng=rng)
+    segmentation = segment_scene(frames, params=params, rng=rng)
     segmented = time.perf_counter()
     ids = list(env.parts)
     clouds: dict[str, np.ndarray] = {}
@@ -93,4 +120,5 @@ def perceive(
                 cluster_of[ids[part]] = int(cluster)
         unnamed = [c for c in range(len(segmentation.parts)) if c not in cluster_of.values()]
     seconds = {"capture": captured - start, "segment": segmented - captured}
-    return ScenePerception(frames, segmentation, clouds, cluster_of, tuple(unnamed), seconds)
+    missing = tuple(pid for pid in ids if pid not in clouds)
+    return ScenePerception(frames, segmentation, clouds, cluster_of, tuple(unnamed), seconds, missing)
