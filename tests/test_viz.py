@@ -269,6 +269,17 @@ def test_scene_stream_logs_visual_geoms_once_and_poses_per_frame(tmp_path):
         scene.record(data, {"sim_time": data.time})
 
 
+def test_vertex_normals_of_a_closed_mesh_are_unit_and_point_outwards():
+    from toolmacgyver.viz.scene import vertex_normals
+
+    mesh = Superquadric.from_params([0.3, 0.2, 0.1], [0.5, 0.8], translation=[1.0, 2.0, 3.0]).to_mesh(12)
+    vertices, faces = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
+    faces = np.vstack([faces, [[0, 0, 1]]])  # a degenerate face adds nothing
+    normals = vertex_normals(vertices, faces)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-9)
+    assert np.all(np.einsum("ij,ij->i", normals, vertices - [1.0, 2.0, 3.0]) > 0)
+
+
 def test_scene_stream_rejects_a_robosuite_wrapper_and_bad_flush_sizes(tmp_path):
     stream = open_recording(tmp_path / "x.rrd")
     with pytest.raises(InputError, match=r"env\.sim\.model\._model"):

@@ -1,6 +1,5 @@
 """The Recorder on a real (short) robosuite run, runs that fail half-way, and the --record / view commands."""
 
-import itertools
 import json
 import os
 import subprocess
@@ -9,6 +8,7 @@ import textwrap
 from pathlib import Path
 from types import SimpleNamespace
 
+import mujoco
 import numpy as np
 import pytest
 from PIL import Image
@@ -18,7 +18,11 @@ from toolmacgyver.errors import InputError
 from toolmacgyver.viz import Recorder, column_values, count_frames, read_recording
 
 #: Frames of the real-env run: steps before the reset, steps after, a video frame every VIDEO_EVERY steps.
-STEPS_BEFORE, STEPS_AFTER, STEP_EVERY, VIDEO_EVERY = 6, 12, 2, 3
+STEPS_BEFORE, STEPS_AFTER, VIDEO_EVERY = 6, 12, 3
+#: Body poses per second of sim time: every other step of the 20 Hz controller.
+POSE_RATE = 10.0
+#: Logged sim times equal the sampling slots k / POSE_RATE up to the simulator's rounding [s].
+TIME_TOL = 1e-6
 FRAME_SIZE = (96, 72)
 #: A logged body pose equals the simulator's to float32 precision [m].
 POSITION_TOL = 1e-5
@@ -55,10 +59,11 @@ def recorded(tmp_path_factory):
     try:
         env.reset()
         rng = np.random.default_rng(0)
+        period = 1.0 / env.control_freq
         recorder = Recorder(
             folder / "recording.rrd",
-            video=folder / "attempts.gif",
-            step_every=STEP_EVERY,
+            video=folder / "attempts.mp4",
+            pose_rate=POSE_RATE,
             video_every=VIDEO_EVERY,
             frame_size=FRAME_SIZE,
         )
@@ -88,7 +93,12 @@ def recorded(tmp_path_factory):
     finally:
         env.close()
     return SimpleNamespace(
-        outputs=recorder.outputs, seen=seen, ranking=ranking, final=final, env_parts=list(seen.clouds)
+        outputs=recorder.outputs,
+        seen=seen,
+        ranking=ranking,
+        final=final,
+        env_parts=list(seen.clouds),
+        sim_seconds=(STEPS_BEFORE + STEPS_AFTER) * period,
     )
 
 
@@ -106,14 +116,21 @@ def test_recording_of_a_real_run_has_scene_clouds_sqs_and_the_attempt(recorded):
     assert outputs.size_bytes < 50e6
 
 
-def test_sim_time_runs_on_across_the_reset(recorded):
+def test_poses_are_sampled_at_a_fixed_rate_of_sim_time_that_runs_on_across_the_reset(recorded):
     poses = column_values(
         recorded.outputs.recording, "world/scene/robot0_link7", "Transform3D:translation", timeline="sim_time"
     )
-    times = [t.total_seconds() for t, _ in poses]
-    assert len(poses) == 1 + (STEPS_BEFORE + STEPS_AFTER) // STEP_EVERY  # + the frame at perception
-    assert all(b > a for a, b in itertools.pairwise(times))
+    times = np.array([t.total_seconds() for t, _ in poses])
+    # one pose at perception (t = 0), then one in every 1 / POSE_RATE of sim time, the reset included
+    slots = np.arange(int(np.floor(recorded.sim_seconds * POSE_RATE + TIME_TOL)) + 1) / POSE_RATE
+    assert len(slots) < STEPS_BEFORE + STEPS_AFTER  # fewer samples than steps: the rate is what decides
+    np.testing.assert_allclose(times, slots, atol=TIME_TOL)
+    assert recorded.outputs.scene_frames == len(slots)
     np.testing.assert_allclose(poses[-1][1][0], recorded.final["robot0_link7"], atol=POSITION_TOL)
+    by_attempt = column_values(
+        recorded.outputs.recording, "world/scene/robot0_link7", "Transform3D:translation", timeline="attempt"
+    )
+    assert sorted({t for t, _ in by_attempt}) == [0, 1]  # at perception, then in attempt 1
 
 
 def test_video_and_contact_sheet_of_a_real_run(recorded):
@@ -136,6 +153,97 @@ def test_a_run_that_raises_half_way_leaves_a_readable_recording(tmp_path, record
     assert "/ranking/table" in contents.entities
     assert any("run failed: RuntimeError: controller exploded" in t for t in contents.texts["/log/run"])
     assert len([t for t in contents.texts["/log/attempts"] if "FAILED" in t]) == 1
+
+
+SCENE_XML = """
+<mujoco>
+  <worldbody>
+    <geom name="floor" type="plane" size="1 1 0.1" group="1"/>
+    <body name="thing" pos="0 0 0.5">
+      <freejoint/>
+      <geom name="thing_box" type="box" size="0.05 0.05 0.05" group="1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+#: Physics steps per environment step (0.002 s each: a 20 Hz controller).
+SUBSTEPS = 25
+
+
+class _Magnets:
+    """One magnet pair whose load and engagement the test sets step by step."""
+
+    def __init__(self):
+        side = SimpleNamespace
+        self.pairs = [SimpleNamespace(a=side(part="A", index=0), b=side(part="B", index=0), strength=8.0)]
+        self.load, self.engaged = 0.0, False
+
+    def loads(self, data):
+        return np.array([self.load])
+
+    def engaged_mask(self):
+        return np.array([self.engaged])
+
+
+class _SceneEnv:
+    """Just what the Recorder follows: a MuJoCo model and data, step callbacks, the magnets."""
+
+    control_freq = 20
+
+    def __init__(self, xml=SCENE_XML):
+        self.magnets, self.step_callbacks = _Magnets(), []
+        self.hard_reset(xml)
+
+    def hard_reset(self, xml=SCENE_XML):
+        model = mujoco.MjModel.from_xml_string(xml)
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        self.sim = SimpleNamespace(model=SimpleNamespace(_model=model), data=SimpleNamespace(_data=data))
+
+    def step(self):
+        model, data = self.sim.model._model, self.sim.data._data
+        for _ in range(SUBSTEPS):
+            mujoco.mj_step(model, data)
+        for callback in list(self.step_callbacks):
+            callback(self, {})
+
+
+def test_magnet_loads_are_peaks_between_samples_and_a_zero_when_a_pair_lets_go(tmp_path):
+    path, env = tmp_path / "magnets.rrd", _SceneEnv()
+    with Recorder(path, contact_sheet=False, pose_rate=POSE_RATE) as recorder:
+        recorder.attach(env)  # a sample at t = 0
+        recorder.on_attempt_start(0, SimpleNamespace(parts=("A", "B"), e_const=1.0))
+        for step in range(1, 11):  # samples after steps 2, 4, 6, 8, 10 (t = 0.1 ... 0.5 s)
+            env.magnets.engaged = 3 <= step <= 6
+            env.magnets.load = float(step) if env.magnets.engaged else 0.0
+            env.step()
+    loads = column_values(path, "metrics/magnets/A0-B0", "Scalars:scalars", timeline="sim_time")
+    # engaged in steps 3-6: the peaks of steps 3-4 and 5-6, then one 0 when it let go; nothing while apart
+    assert [(round(t.total_seconds(), 6), v[0]) for t, v in loads] == [(0.2, 4.0), (0.3, 6.0), (0.4, 0.0)]
+    attempts = column_values(path, "metrics/magnets/A0-B0", "Scalars:scalars", timeline="attempt")
+    assert [t for t, _ in attempts] == [1, 1, 1]
+
+
+def test_a_hard_reset_to_the_same_scene_does_not_log_its_geometry_again(tmp_path):
+    path, env = tmp_path / "rebuilt.rrd", _SceneEnv()
+    with Recorder(path, contact_sheet=False, pose_rate=POSE_RATE) as recorder:
+        recorder.attach(env)
+        for _ in range(4):
+            env.step()
+        env.hard_reset()  # a new model with the same geoms
+        for _ in range(4):
+            env.step()
+        env.hard_reset(SCENE_XML.replace('size="0.05 0.05 0.05"', 'size="0.05 0.05 0.2"'))  # a taller box
+        for _ in range(4):
+            env.step()
+    boxes = column_values(path, "world/scene/thing/thing_box", "Boxes3D:half_sizes")
+    assert [v[0][2] for _, v in boxes] == pytest.approx(
+        [0.05, 0.2]
+    )  # logged at the start and when it changed
+    poses = column_values(path, "world/scene/thing", "Transform3D:translation", timeline="sim_time")
+    times = np.array([t.total_seconds() for t, _ in poses])
+    np.testing.assert_allclose(times, np.arange(7) / POSE_RATE, atol=TIME_TOL)  # 0, then 12 steps = 0.6 s
+    assert recorder.outputs.scene_frames == len(poses)
 
 
 KILLED = """
@@ -165,8 +273,10 @@ def test_a_killed_run_keeps_every_checkpointed_attempt(tmp_path):
 
 
 def test_recorder_validates_its_arguments(tmp_path):
-    with pytest.raises(InputError, match="step_every"):
-        Recorder(tmp_path / "a.rrd", step_every=0)
+    with pytest.raises(InputError, match="pose_rate"):
+        Recorder(tmp_path / "a.rrd", pose_rate=0)
+    with pytest.raises(InputError, match="video_every"):
+        Recorder(tmp_path / "a.rrd", video_every=0)
     with pytest.raises(InputError, match="video must end in"):
         Recorder(tmp_path / "b.rrd", video=tmp_path / "b.mov")
 

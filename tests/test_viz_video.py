@@ -82,6 +82,34 @@ def test_frame_renderer_sees_the_scene(camera):
     assert image.shape == (64, 96, 3) and image.dtype == np.uint8
     red = (image[:, :, 0] > 100) & (image[:, :, 1] < 60)
     assert red[32, 48] and red.mean() > 0.02  # the red box is in the middle
+    # the model's own buffer settings are back (the environment's cameras make their renderers from them)
+    assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (64, 48)
+    assert model.vis.quality.offsamples == 4 and model.vis.quality.shadowsize == 4096
+
+
+#: A supersampled pixel is the mean of its k x k block, up to rounding [8-bit levels].
+BOX_FILTER_TOL = 1
+
+
+def test_a_supersampled_frame_is_the_box_filtered_larger_frame():
+    model = mujoco.MjModel.from_xml_string(MODEL)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    view = ViewPoint(lookat=(0.0, 0.0, 0.0), azimuth=120.0, distance=1.0)
+    small, large = (
+        FrameRenderer(view, width=48, height=32),
+        FrameRenderer(view, width=96, height=64, supersample=1),
+    )
+    try:
+        image, big = small.render(model, data), large.render(model, data)
+    finally:
+        small.close()
+        large.close()
+    assert image.shape == (32, 48, 3)
+    blocks = big.reshape(32, 2, 48, 2, 3).astype(float).mean(axis=(1, 3))
+    assert np.abs(image - blocks).max() <= BOX_FILTER_TOL
+    edge = np.ptp(big.reshape(32, 2, 48, 2, 3), axis=(1, 3)).max(axis=2) > 50
+    assert edge.any()  # blocks that straddle the box's edge: the filter had something to smooth
 
 
 def test_frame_renderer_validates_size_and_camera():
@@ -89,6 +117,8 @@ def test_frame_renderer_validates_size_and_camera():
         FrameRenderer(width=8)
     with pytest.raises(InputError, match="camera"):
         FrameRenderer(3)
+    with pytest.raises(InputError, match="supersample"):
+        FrameRenderer(supersample=0)
     model = mujoco.MjModel.from_xml_string(MODEL)
     renderer = FrameRenderer("nope", width=32, height=32)
     with pytest.raises(InputError, match="'cam'"):

@@ -8,14 +8,20 @@ It plugs into :func:`toolmacgyver.build.run_build`'s callbacks and the environme
 
 Time: ``sim_time`` [s] runs on across the scene resets between attempts (the simulator's clock restarts at
 each reset; the recorder adds the time already simulated), and ``attempt`` is the 1-based attempt number
-(0 while perceiving and ranking). Everything is flushed at each checkpoint (perception, ranking, every
-attempt), so a run that fails half-way leaves a readable recording; leaving the ``with`` block on an
-exception logs the error first.
+(0 while perceiving and ranking). Body poses and magnet loads are sampled at a fixed rate of simulated time
+(``pose_rate``, at most once per environment step) and sent in column batches. Everything is flushed at each
+checkpoint (perception, ranking, every attempt), so a run that fails half-way leaves a readable recording;
+leaving the ``with`` block on an exception logs the error first.
+
+What it costs (``benchmarks/recording.py``): the recorder's own time is mostly rendering the contact sheet's
+frames with software OpenGL (see :mod:`toolmacgyver.viz.video`) and logging the perception and the ranking
+once; the per-step part is small.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,14 +37,30 @@ from .blueprint import build_blueprint
 from .colors import part_colors
 from .perception import log_perception
 from .ranking import log_ranking
-from .scene import SceneStream
+from .scene import SceneStream, geometry_key
 from .stream import checkpoint, close_recording, open_recording, viewer_unavailable_reason
-from .video import FrameRenderer, SheetRow, VideoWriter, ViewPoint, check_video_path, contact_sheet
+from .video import (
+    FRAME_HEIGHT,
+    FRAME_WIDTH,
+    FrameRenderer,
+    SheetRow,
+    VideoWriter,
+    ViewPoint,
+    check_video_path,
+    contact_sheet,
+)
 
-#: Scene poses are logged every this many environment steps (20 Hz control: every 3rd step is ~7 Hz).
-STEP_EVERY = 3
+#: Body poses and magnet loads are sampled at this rate of simulated time [Hz] (at most once per environment
+#: step: 20 Hz control samples every step).
+POSE_RATE = 20.0
+#: A sample is due when the sim time is within this of its slot [s] (the simulator's clock adds up rounding).
+POSE_TIME_TOL = 1e-6
+#: Magnet load samples buffered before they are sent as columns (they are also sent at every checkpoint).
+SERIES_FLUSH = 200
 #: Video frames every this many environment steps.
 VIDEO_EVERY = 2
+#: Frame size [px] of the contact sheet when there is no video (the video's is video.FRAME_WIDTH/HEIGHT).
+SHEET_FRAME_SIZE = (320, 240)
 #: JPEG quality of the first/last attempt frames stored in the recording.
 JPEG_QUALITY = 85
 
@@ -77,12 +99,16 @@ class Recorder:
         real time (``control_freq / video_every`` frames per second).
     contact_sheet : bool
         Render each attempt's first and last frame into a PNG contact sheet.
-    step_every, video_every : int
-        Environment steps between scene-pose frames and between video frames.
+    pose_rate : float
+        Samples of the body poses and magnet loads per second of simulated time [Hz] (at most one per
+        environment step).
+    video_every : int
+        Environment steps between video frames.
     camera : str or ViewPoint, optional
         Camera of the video and sheet frames; default a free view of the table (:class:`ViewPoint`).
-    frame_size : (int, int)
-        Width and height of video and sheet frames [px].
+    frame_size : (int, int), optional
+        Width and height of video and sheet frames [px]; default 480x360 with a video, else
+        :data:`SHEET_FRAME_SIZE`.
     recording_id : str, optional
         The run's name in the viewer.
     """
@@ -94,15 +120,22 @@ class Recorder:
         spawn: bool = False,
         video: str | Path | None = None,
         contact_sheet: bool = True,
-        step_every: int = STEP_EVERY,
+        pose_rate: float = POSE_RATE,
         video_every: int = VIDEO_EVERY,
         camera: str | ViewPoint | None = None,
-        frame_size: tuple[int, int] = (480, 360),
+        frame_size: tuple[int, int] | None = None,
         recording_id: str | None = None,
     ) -> None:
-        for name, value in (("step_every", step_every), ("video_every", video_every)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InputError(f"{name} must be a positive integer, got {value!r}")
+        if isinstance(video_every, bool) or not isinstance(video_every, int) or video_every < 1:
+            raise InputError(f"video_every must be a positive integer, got {video_every!r}")
+        if (
+            isinstance(pose_rate, bool)
+            or not isinstance(pose_rate, int | float)
+            or not (math.isfinite(pose_rate) and pose_rate > 0)
+        ):
+            raise InputError(f"pose_rate must be a positive number [Hz], got {pose_rate!r}")
+        if frame_size is None:
+            frame_size = (FRAME_WIDTH, FRAME_HEIGHT) if video is not None else SHEET_FRAME_SIZE
         started = time.perf_counter()
         self.outputs = RecordingOutputs(Path(path))
         live = False
@@ -114,7 +147,7 @@ class Recorder:
                 self.outputs.notes.append(f"no live viewer: {reason}")
         self.stream = open_recording(self.outputs.recording, spawn=live, recording_id=recording_id)
         self.stream.send_blueprint(build_blueprint())
-        self.step_every, self.video_every = step_every, video_every
+        self.pose_rate, self.video_every = float(pose_rate), video_every
         self._video_path = check_video_path(video) if video is not None else None
         self._video: VideoWriter | None = None
         self._sheet = contact_sheet
@@ -125,10 +158,15 @@ class Recorder:
         )
         self._env = None
         self._scene: SceneStream | None = None
+        self._geometry: bytes | None = None  # geometry_key of the scene geometry logged
+        self._frames_before = 0  # pose frames of scenes followed before the current one
         self._colors: dict[str, np.ndarray] = {}
         self._pairs: list[str] = []
         self._peak: np.ndarray = np.zeros(0)
         self._engaged_logged: set[int] = set()
+        self._series: dict[int, list[tuple[float, int, float]]] = {}  # pair -> (sim_time, attempt, load)
+        self._series_len = 0
+        self._next_pose = -math.inf
         self._steps = 0
         self._attempt = 0
         self._offset, self._last_raw, self._sim_time = 0.0, 0.0, 0.0
@@ -177,9 +215,16 @@ class Recorder:
         self._env = None
 
     def _bind_scene(self, env) -> None:
+        """Follow the scene of ``env``'s model; its static geometry is logged unless it is already there."""
         model = env.sim.model._model
+        if self._scene is not None:  # a new model (a hard reset): send what the old one buffered
+            self._scene.flush()
+            self._frames_before += self._scene.frames_logged
         self._scene = SceneStream(self.stream, model)
-        self._scene.log_geometry(env.sim.data._data)
+        key = geometry_key(model, self._scene.geoms)
+        if key != self._geometry:
+            self._scene.log_geometry(env.sim.data._data)
+            self._geometry = key
 
     # -- run_build callbacks -------------------------------------------------------------------------------
 
@@ -211,8 +256,7 @@ class Recorder:
     def on_attempt(self, attempt) -> None:
         start = time.perf_counter()
         self._set_times()
-        if self._scene is not None:
-            self._scene.flush()
+        self._flush_samples()
         log_attempt(self.stream, attempt)
         if self._frames is not None and self._env is not None:
             last = self._render(self._env)
@@ -254,7 +298,7 @@ class Recorder:
             self._peak = np.maximum(self._peak, env.magnets.loads(data))
         for event in info.get("magnet_events", ()):
             self._log_magnet_event(event)
-        if self._steps % self.step_every == 0:
+        if self._sim_time + POSE_TIME_TOL >= self._next_pose:
             self._record_frame(env)
         if self._video is not None and self._steps % self.video_every == 0:
             frame = self._render(env)
@@ -279,15 +323,44 @@ class Recorder:
         self.stream.set_time(ATTEMPT_TIMELINE, sequence=self._attempt)
 
     def _record_frame(self, env) -> None:
-        times = {"sim_time": self._sim_time, ATTEMPT_TIMELINE: self._attempt}
-        self._scene.record(env.sim.data._data, times)
+        """Sample the body poses and magnet loads; the next sample is due at the next multiple of 1 / rate.
+
+        A pair's load is its peak since the last sample, logged while it is engaged and once more (0) when it
+        lets go.
+        """
+        now, attempt = self._sim_time, self._attempt
+        self._next_pose = (
+            math.floor(now * self.pose_rate + POSE_TIME_TOL * self.pose_rate) + 1
+        ) / self.pose_rate
+        self._scene.record(env.sim.data._data, {"sim_time": now, ATTEMPT_TIMELINE: attempt})
         if self._pairs:
-            self._set_times()
-            engaged = np.flatnonzero(env.magnets.engaged_mask() | (self._peak > 0))
-            for k in sorted(set(engaged.tolist()) | self._engaged_logged):
-                self.stream.log(f"metrics/magnets/{self._pairs[k]}", rr.Scalars(float(self._peak[k])))
-            self._engaged_logged = set(engaged.tolist())
+            engaged = set(np.flatnonzero(env.magnets.engaged_mask() | (self._peak > 0)).tolist())
+            for k in engaged | self._engaged_logged:
+                self._series.setdefault(k, []).append((now, attempt, float(self._peak[k])))
+                self._series_len += 1
+            self._engaged_logged = engaged
             self._peak[:] = 0.0
+            if self._series_len >= SERIES_FLUSH:
+                self._flush_series()
+
+    def _flush_series(self) -> None:
+        """Send the buffered magnet loads: one column batch per pair."""
+        for k, samples in sorted(self._series.items()):
+            now, attempt, load = zip(*samples, strict=True)
+            self.stream.send_columns(
+                f"metrics/magnets/{self._pairs[k]}",
+                indexes=[
+                    rr.TimeColumn("sim_time", duration=np.asarray(now)),
+                    rr.TimeColumn(ATTEMPT_TIMELINE, sequence=np.asarray(attempt)),
+                ],
+                columns=rr.Scalars.columns(scalars=np.asarray(load)),
+            )
+        self._series, self._series_len = {}, 0
+
+    def _flush_samples(self) -> None:
+        if self._scene is not None:
+            self._scene.flush()
+        self._flush_series()
 
     def _log_magnet_event(self, event) -> None:
         self.stream.set_time("sim_time", duration=self._offset + float(event.time))
@@ -304,6 +377,7 @@ class Recorder:
 
     def fail(self, error: BaseException) -> None:
         """Log why the run stopped (an exception) and checkpoint."""
+        self._flush_samples()
         self._set_times()
         self.stream.log(
             "log/run", rr.TextLog(f"run failed: {type(error).__name__}: {error}", level=rr.TextLogLevel.ERROR)
@@ -317,9 +391,9 @@ class Recorder:
         self._closed = True
         started = time.perf_counter()
         self.detach()
+        self._flush_samples()
         if self._scene is not None:
-            self._scene.flush()
-            self.outputs.scene_frames = self._scene.frames_logged
+            self.outputs.scene_frames = self._frames_before + self._scene.frames_logged
         if self._video is not None:
             self._video.close()
             if self._video.frames:

@@ -12,6 +12,7 @@ per body and frame: that keeps the logging overhead of a build small.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterable, Sequence
 
 import mujoco
@@ -26,10 +27,12 @@ VISUAL_GROUP = 1
 SKIP_GEOMS = ("wall",)
 #: Half-thickness of a plane geom drawn as a flat box [m].
 PLANE_HALF_THICKNESS = 0.0005
-#: Frames kept in memory before the buffered poses are sent.
-FLUSH_FRAMES = 50
+#: Frames kept in memory before the buffered poses are sent (each send costs about 0.3 ms per body, whatever
+#: its length; 100 frames are 5 s of sim time at 20 Hz).
+FLUSH_FRAMES = 100
 
 _GEOM = mujoco.mjtGeom
+_XYZW = [1, 2, 3, 0]
 
 
 def entity_name(name: str) -> str:
@@ -55,7 +58,7 @@ def visual_geoms(model: mujoco.MjModel, *, group: int = VISUAL_GROUP, skip: Sequ
 
 def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
     """MuJoCo quaternions are (w, x, y, z); rerun's are (x, y, z, w)."""
-    return np.roll(np.asarray(quat_wxyz, dtype=np.float64), -1, axis=-1)
+    return np.asarray(quat_wxyz, dtype=np.float64)[..., _XYZW]
 
 
 def _rgba(model: mujoco.MjModel, geom: int) -> np.ndarray:
@@ -69,9 +72,10 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     cross = np.cross(
         vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]]
     )
-    normals = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(normals, faces[:, k], cross)
+    corners = np.asarray(faces, dtype=np.intp).reshape(-1)
+    normals = np.column_stack(
+        [np.bincount(corners, weights=np.repeat(cross[:, k], 3), minlength=len(vertices)) for k in range(3)]
+    )
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
@@ -118,6 +122,34 @@ def geom_archetype(model: mujoco.MjModel, geom: int):
             fill_mode=solid,
         )
     return None
+
+
+def geometry_key(model: mujoco.MjModel, geoms: np.ndarray) -> bytes:
+    """What :meth:`SceneStream.log_geometry` draws of ``geoms``, as bytes: equal keys, the same static logs.
+
+    A hard reset rebuilds the model; when its visual geoms are the same there is nothing new to log.
+    """
+    geoms = np.asarray(geoms, dtype=int)
+    meshes = model.geom_dataid[geoms]
+    parts = [
+        bytes(model.names),
+        geoms.tobytes(),
+        model.geom_bodyid[geoms].tobytes(),
+        model.geom_type[geoms].tobytes(),
+        model.geom_size[geoms].tobytes(),
+        model.geom_pos[geoms].tobytes(),
+        model.geom_quat[geoms].tobytes(),
+        model.geom_rgba[geoms].tobytes(),
+        model.geom_matid[geoms].tobytes(),
+        model.mat_rgba.tobytes(),
+        meshes.tobytes(),
+        model.mesh_vert.tobytes(),
+        model.mesh_face.tobytes(),
+        model.body_weldid.tobytes(),
+        model.body_pos.tobytes(),  # the fixed bodies' static poses
+        model.body_quat.tobytes(),
+    ]
+    return hashlib.sha256(b"".join(parts)).digest()
 
 
 def moving_bodies(model: mujoco.MjModel, bodies: Iterable[int]) -> list[int]:
@@ -211,8 +243,8 @@ class SceneStream:
             raise InputError(f"record() timelines changed from {self._timelines} to {sorted(times)}")
         for name, value in times.items():
             self._times.setdefault(name, []).append(value)
-        self._positions.append(np.array(data.xpos[self.bodies]))
-        self._quats.append(_xyzw(data.xquat[self.bodies]))
+        self._positions.append(data.xpos[self.bodies])  # fancy indexing copies
+        self._quats.append(data.xquat[self.bodies][:, _XYZW])
         if len(self._positions) >= self.flush_frames:
             self.flush()
 

@@ -2,8 +2,14 @@
 
 Encoders: ``.mp4`` is MPEG-4 Part 2 (``mp4v``) and ``.avi`` Motion-JPEG, both through OpenCV's FFmpeg backend
 (``opencv-python`` is a robosuite dependency, so it is installed wherever robosuite is); ``.gif`` uses Pillow
-and keeps the frames in memory until it is closed. imageio/ffmpeg are not needed. Rendering is slow with
-software OpenGL (about 0.1 s a frame at 480x360 on llvmpipe), so frames are only rendered when asked.
+and keeps the frames in memory until it is closed. imageio/ffmpeg are not needed.
+
+Rendering is slow with software OpenGL (llvmpipe), and what it costs is the scene's 170 000 visual triangles
+rather than the pixels: a 480x360 frame took 93 ms with MuJoCo's defaults (4x multisampling, the floor's
+reflection drawn by a second pass) and 23 ms without either, 320x240 and 640x480 about the same. So
+:class:`FrameRenderer` draws no reflections or shadows, renders without multisampling at ``supersample``
+times the size and box-filters it down (the same anti-aliasing for 25 ms), and frames are only rendered when
+asked.
 """
 
 from __future__ import annotations
@@ -18,11 +24,18 @@ import numpy as np
 from ..errors import EnvironmentProblem, InputError
 from .colors import FAILURE_COLOR, SUCCESS_COLOR
 
-#: Video and contact-sheet frame size [px].
+#: Video frame size [px].
 FRAME_WIDTH, FRAME_HEIGHT = 480, 360
+#: Frames are rendered this many times larger in each direction and box-filtered down (anti-aliasing).
+SUPERSAMPLE = 2
+#: Render passes a frame leaves out: the floor's mirror image is a second pass over the whole scene, and the
+#: scene casts no shadows.
+FRAME_RENDER_OFF = (mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SHADOW)
 #: robosuite's visual geoms only (group 1).
 GEOMGROUP = (0, 1, 0, 0, 0, 0)
 VIDEO_SUFFIXES = (".mp4", ".avi", ".gif")
+#: zlib level of the contact sheet's PNG (1: fastest; 6, Pillow's default, took 3.4x as long for 10 % less).
+SHEET_PNG_LEVEL = 1
 
 
 @dataclass(frozen=True)
@@ -50,19 +63,28 @@ class FrameRenderer:
     camera : str or ViewPoint, optional
         A camera of the model, or a free viewpoint (default :class:`ViewPoint`: the table from the front left).
     width, height : int
-        Frame size [px]; the model's offscreen buffer is enlarged when it is smaller.
+        Frame size [px].
+    supersample : int
+        Render at this many times the size (without multisampling) and box-filter down; 1 renders as is.
     """
 
     def __init__(
-        self, camera: str | ViewPoint | None = None, *, width: int = FRAME_WIDTH, height: int = FRAME_HEIGHT
+        self,
+        camera: str | ViewPoint | None = None,
+        *,
+        width: int = FRAME_WIDTH,
+        height: int = FRAME_HEIGHT,
+        supersample: int = SUPERSAMPLE,
     ) -> None:
         camera = ViewPoint() if camera is None else camera
         for name, value in (("width", width), ("height", height)):
-            if not isinstance(value, int) or value < 16:
+            if isinstance(value, bool) or not isinstance(value, int) or value < 16:
                 raise InputError(f"frame {name} must be an integer >= 16 px, got {value!r}")
+        if isinstance(supersample, bool) or not isinstance(supersample, int) or not 1 <= supersample <= 4:
+            raise InputError(f"supersample must be an integer from 1 to 4, got {supersample!r}")
         if not isinstance(camera, str | ViewPoint):
             raise InputError(f"camera must be a camera name or a ViewPoint, got {camera!r}")
-        self.camera, self.width, self.height = camera, width, height
+        self.camera, self.width, self.height, self.supersample = camera, width, height, supersample
         self._renderer: mujoco.Renderer | None = None
         self._option = mujoco.MjvOption()
         self._option.geomgroup[:] = np.asarray(GEOMGROUP, dtype=np.uint8)
@@ -77,14 +99,32 @@ class FrameRenderer:
         ):
             names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
             raise InputError(f"video camera {self.camera!r} is not in the model; its cameras are {names}")
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        width, height = self.supersample * self.width, self.supersample * self.height
+        # The context takes its buffers from the model's visual settings when it is made: large enough for the
+        # frame, no multisampling, no shadow map. They are the model's own again right after (the
+        # environment's cameras and other renderers keep theirs).
+        visual = model.vis
+        saved = (
+            visual.global_.offwidth,
+            visual.global_.offheight,
+            visual.quality.offsamples,
+            visual.quality.shadowsize,
+        )
+        visual.global_.offwidth, visual.global_.offheight = max(saved[0], width), max(saved[1], height)
+        visual.quality.offsamples, visual.quality.shadowsize = 0, 0
         try:
-            self._renderer = mujoco.Renderer(model, height=self.height, width=self.width)
+            self._renderer = mujoco.Renderer(model, height=height, width=width)
         except mujoco.FatalError as error:
             raise EnvironmentProblem(
                 f"cannot create a MuJoCo offscreen renderer ({error}); set MUJOCO_GL=egl (or osmesa)"
             ) from None
+        finally:
+            (
+                visual.global_.offwidth,
+                visual.global_.offheight,
+                visual.quality.offsamples,
+                visual.quality.shadowsize,
+            ) = saved
         return self._renderer
 
     def render(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -92,7 +132,14 @@ class FrameRenderer:
         renderer = self._for(model)
         camera = self.camera.camera() if isinstance(self.camera, ViewPoint) else self.camera
         renderer.update_scene(data, camera=camera, scene_option=self._option)
-        return renderer.render().copy()
+        for flag in FRAME_RENDER_OFF:  # after update_scene, which resets the scene's flags
+            renderer.scene.flags[flag] = 0
+        frame = renderer.render()
+        if self.supersample == 1:
+            return frame.copy()
+        from PIL import Image
+
+        return np.array(Image.fromarray(frame).reduce(self.supersample))
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -179,7 +226,11 @@ class VideoWriter:
 
 
 def count_frames(path: str | Path) -> int:
-    """Frames in a video written by :class:`VideoWriter` (decoded one by one, not trusted from the header)."""
+    """Frames in a video written by :class:`VideoWriter` (decoded one by one, not trusted from the header).
+
+    A GIF stores a run of identical frames once, for their summed duration (Pillow merges them), so it can
+    hold fewer frames than were written; MP4 and AVI keep every frame.
+    """
     path = Path(path)
     if path.suffix.lower() == ".gif":
         from PIL import Image
@@ -228,5 +279,5 @@ def contact_sheet(rows: Sequence[SheetRow], path: str | Path, *, caption_height:
             draw.text((j * width + 6, top + caption_height + 4), ("start", "end")[j], fill=(255, 255, 255))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    sheet.save(path)
+    sheet.save(path, compress_level=SHEET_PNG_LEVEL)  # zlib level 1: a third of the default's time
     return path
