@@ -19,6 +19,8 @@ from toolmacgyver.sim.tabletop_scene import TABLE_HALF_SIZE, TABLE_TOP, make_obj
 
 #: Back-projected depth of a known surface must match it within this [m] (MuJoCo's depth is exact).
 EXACT_DEPTH_TOL = 1e-3
+#: At most this fraction of a robosuite scene's pixels may miss the ray-cast depth (mesh silhouettes).
+SILHOUETTE_FRACTION = 1e-3
 #: Rotation matrices must be orthonormal / look-at directions match within this.
 AXIS_TOL = 1e-6
 W, H = 160, 120
@@ -86,6 +88,40 @@ def test_table_depth_is_exact(table_scene, camera):
     assert frame.rgb.shape == (H, W, 3) and frame.rgb.dtype == np.uint8 and frame.camera == camera
 
 
+@pytest.mark.parametrize("samples", [0, 4], ids=["model-no-msaa", "model-msaa"])
+def test_depth_matches_ray_casts_everywhere_including_silhouettes(samples):
+    """Every pixel's depth equals the z-depth of a ray cast through its centre, along the boxes' silhouettes
+    too (a multisampled pass resolves depth there to a blend of surfaces), whatever offscreen multisampling
+    the model asks for. Boxes only: MuJoCo renders spheres and cylinders tessellated but ray-casts them
+    exactly, so their silhouettes differ by design."""
+    objects = [
+        make_object("near", "box", (0.03, 0.02, 0.05), 0.05, -0.05, 0.3),
+        make_object("far", "box", (0.04, 0.04, 0.02), 0.05, 0.08, 0.6),
+    ]
+    model = mujoco.MjModel.from_xml_string(tabletop_xml(objects))
+    model.vis.quality.offsamples = samples
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with RgbdCamera(model, "oblique", width=W, height=H, geomgroup="all") as rgbd:
+        frame = rgbd.render(data)
+    assert model.vis.quality.offsamples == samples  # the model is left as it was
+    pose = world_from_camera(model, data, "oblique")
+    groups = np.ones(mujoco.mjNGROUP, dtype=np.uint8)
+    rays = np.linalg.inv(frame.K) @ np.stack(
+        [*(np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)), np.ones((H, W))]
+    ).reshape(3, -1)
+    truth = np.zeros(H * W)
+    for k, ray in enumerate(rays.T):
+        direction = pose[:3, :3] @ ray
+        geom = np.array([-1], dtype=np.int32)
+        distance = mujoco.mj_ray(
+            model, data, pose[:3, 3], direction / np.linalg.norm(direction), groups, 1, -1, geom
+        )
+        truth[k] = distance / np.linalg.norm(ray) if distance >= 0 else 0.0
+    assert (truth > 0).mean() > 0.5
+    assert np.abs(frame.depth.reshape(-1) - truth).max() < EXACT_DEPTH_TOL
+
+
 @pytest.mark.parametrize("camera", ["tilted", "sensor"])
 def test_tilted_plane_points_lie_on_the_plane(sphere_scene, camera):
     """Checks K and the pose of a fovy camera and of a sensor-size camera with an off-centre principal point.
@@ -146,7 +182,11 @@ def test_render_rgbd_reuses_a_given_renderer(sphere_scene):
     model, data = sphere_scene
     with RgbdCamera(model, "fovy", width=W, height=H) as rgbd:
         reference = rgbd.render(data)
-    renderer = mujoco.Renderer(model, height=H, width=W)
+    model.vis.quality.offsamples = 0  # as RgbdCamera's own renderer (see the ray-cast test above)
+    try:
+        renderer = mujoco.Renderer(model, height=H, width=W)
+    finally:
+        model.vis.quality.offsamples = 4
     try:
         frame = render_rgbd(model, data, "fovy", width=W, height=H, renderer=renderer)
         again = render_rgbd(model, data, "fovy", width=W, height=H, renderer=renderer)
@@ -186,3 +226,33 @@ def test_camera_input_errors(sphere_scene):
     camera.close()  # idempotent
     with pytest.raises(InputError, match="RgbdCamera 'fovy' is closed"):
         camera.render(data)
+
+
+def test_robosuite_scene_depth_matches_ray_casts():
+    """The hammer scene's overhead frame (robot meshes, parts, fixture): the depth is the ray-cast z-depth
+    at all but a handful of pixels whose centres graze a robot mesh's silhouette (7 of 76,800 at 320x240;
+    MuJoCo's own two-pass depth is more than 1 mm off at ~0.4 % of the pixels)."""
+    from toolmacgyver.control import make_env
+
+    env = make_env("ToolConstructionHammer", "Panda", seed=0)
+    try:
+        env.reset()
+        model, data = env.sim.model._model, env.sim.data._data
+        with RgbdCamera(model, "overhead", width=320, height=240) as rgbd:
+            frame = rgbd.render(data)
+        pose = world_from_camera(model, data, "overhead")
+        groups = np.array([0, 1, 0, 0, 0, 0], dtype=np.uint8)  # robosuite's visual geoms, as rendered
+        rng = np.random.default_rng(11)
+        errors = []
+        for row, col in zip(rng.integers(0, 240, 3000), rng.integers(0, 320, 3000), strict=True):
+            ray = np.linalg.inv(frame.K) @ [col + 0.5, row + 0.5, 1.0]
+            direction = pose[:3, :3] @ ray
+            geom = np.array([-1], dtype=np.int32)
+            distance = mujoco.mj_ray(
+                model, data, pose[:3, 3], direction / np.linalg.norm(direction), groups, 1, -1, geom
+            )
+            truth = distance / np.linalg.norm(ray) if distance >= 0 else 0.0
+            errors.append(abs(frame.depth[row, col] - truth))
+        assert np.mean(np.asarray(errors) > EXACT_DEPTH_TOL) < SILHOUETTE_FRACTION
+    finally:
+        env.close()
