@@ -194,8 +194,8 @@ class BowlFixture:
 @dataclass(frozen=True, kw_only=True)
 class LettuceFixture:
     """Spatula test: a piece of lettuce (a leaf of half extents ``size`` [m], ``mass`` [kg], MuJoCo
-    ``friction``) on the table, resting on its central rib (a cylinder of radius ``rib_radius`` [m] along its
-    y axis), so its edges stand clear of the table as a real leaf's do and a blade can slide under them.
+    ``friction``) on the table, arched on two ribs (cylinders of radius ``rib_radius`` [m] along its x axis,
+    under its long edges), so its middle stands clear of the table and a blade can slide under it.
     Success: lifted at least ``success_height`` [m], resting on the tool."""
 
     position: tuple[float, float]
