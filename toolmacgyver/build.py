@@ -466,10 +466,11 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
     Known attachments: the magnets the ranking chose (one place). Unknown attachments (paper, section V.B):
     the candidate attachment points P of every alignment, in the planner's order. A magnet has to sit flat
     on a face, so each P is offered at the centre of the face of the part that P is on (and of the
-    neighbouring face too when P is near an edge, see :data:`EDGE_FRACTION`), facing out of it. The faces
-    are those of the part's upright bounding box: the parts lie on the table, so their sides are vertical and
-    the box follows the cloud's footprint (:func:`_upright_box`); the bottom faces the table and is never
-    offered. Each pair of faces is tried once.
+    neighbouring face too when P is near an edge, see :data:`EDGE_FRACTION`), facing out of it, on the
+    part's own surface (:func:`_surface`); after every P, the action part's other faces, nearest the first P
+    first. The faces are those of the part's upright bounding box: the parts lie on the table, so their sides
+    are vertical and the box follows the cloud's footprint (:func:`_upright_box`); the bottom faces the table
+    and is never offered. Each pair of faces is tried once.
     """
     if attachments == "known":
         joint = construction.plans[0].joints[0]  # components (0, 1): the handle and the action part
@@ -494,10 +495,10 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
             part = parts[side]
             if plan is not None:
                 faces = _faces_near(boxes[part], np.asarray(plan.joints[0].points_part[side]))
+            elif role == "held":
+                faces = _faces_near(boxes[part], first[side])
             else:  # then every other face of the action part, nearest the first P first
                 faces = sorted(_all_faces(boxes[part]), key=lambda f: np.linalg.norm(f[1] - first[side]))
-                if role == "held":
-                    faces = _faces_near(boxes[part], first[side])
             sides.append(
                 [
                     (key, _AttachPoint(part, _surface(seen.clouds[part], point, normal), normal, role))
