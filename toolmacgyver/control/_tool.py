@@ -48,6 +48,18 @@ def lift_clear(env, arm: Arm, height: float = LIFT_CLEAR_HEIGHT) -> MotionResult
     )
 
 
+def take_up(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
+    """Every test's start: a failed result when the hand does not hold the tool (:func:`holding_tool`) or
+    cannot lift it clear of the table (:func:`lift_clear`; a lift stopped short still counts), else None."""
+    failed = holding_tool(env, arm, handle_part, record)
+    if failed:
+        return failed
+    cleared = lift_clear(env, arm)
+    if not cleared.ok and not cleared.reason.startswith("blocked"):
+        return record.result(False, f"{cleared.reason} (lifting the tool off the table)")
+    return None
+
+
 def intact(env, handle_part: str) -> bool:
     """No magnet joint broke since the reset and something is still joined to the handle."""
     return env.tool_intact() and len(tool_parts(env, handle_part)) > 1

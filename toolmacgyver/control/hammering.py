@@ -10,7 +10,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._common import _part_pose
-from ._tool import PeakLoads, holding_tool, intact, lift_clear
+from ._tool import PeakLoads, intact, take_up
 from .grasping import part_world_mesh
 from .motions import CLOSE, Arm, MotionResult, move_to, waypoints
 from .pose import Pose, wxyz_from_rotation
@@ -130,12 +130,9 @@ def strike(
     """
     arm = arm if arm is not None else Arm(env)
     record = arm.record()
-    failed = holding_tool(env, arm, handle_part, record)
+    failed = take_up(env, arm, handle_part, record)
     if failed:
         return failed
-    cleared = lift_clear(env, arm)
-    if not cleared.ok and not cleared.reason.startswith("blocked"):
-        return record.result(False, f"{cleared.reason} (lifting the tool off the table)")
     data = env.sim.data._data
     nail_top = _nail_top(env)
     site = arm.site_pose

@@ -6,7 +6,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._common import _part_pose
-from ._tool import PeakLoads, head_geometry, holding_tool, intact, lift_clear
+from ._tool import PeakLoads, head_geometry, intact, take_up
 from .motions import CLOSE, Arm, MotionResult, move_to
 from .pose import Pose, wxyz_from_rotation
 
@@ -42,12 +42,9 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     """
     arm = arm if arm is not None else Arm(env)
     record = arm.record()
-    failed = holding_tool(env, arm, handle_part, record)
+    failed = take_up(env, arm, handle_part, record)
     if failed:
         return failed
-    cleared = lift_clear(env, arm)
-    if not cleared.ok and not cleared.reason.startswith("blocked"):
-        return record.result(False, f"{cleared.reason} (lifting the tool off the table)")
     data, model = env.sim.data._data, env.sim.model._model
     lettuce = data.xpos[model.body("fixture_lettuce").id].copy()
     half = np.asarray(env.fixture.spec.size, dtype=float)
