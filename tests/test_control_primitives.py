@@ -106,7 +106,8 @@ def test_like_poles_are_refused_in_the_spatula():
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
 def test_strike_breaks_the_plain_head_and_the_braced_head_drives_the_nail(robot):
-    """B+C: the joint lets go. B+D: D's lip takes the blow, the joint holds, the nail goes in (paper, VI)."""
+    """B+C: the joint lets go. B+D: D's lip takes the blow, the joint holds, the nail goes in (paper, VI).
+    Both arms: Sawyer's weaker wrist (9 N m) gets a paced turn and a traced swing, not a different outcome."""
     env = make_env("ToolConstructionHammer", robot, seed=0)
     try:
         outcomes = {}
@@ -121,6 +122,8 @@ def test_strike_breaks_the_plain_head_and_the_braced_head_drives_the_nail(robot)
         assert not plain.ok and plain.reason.startswith("broke:"), plain.reason
         assert not any(e["kind"] == "broke" for e in braced.events), braced.reason
         assert braced.details["nail_depth"] >= env.fixture.spec.success_depth
+        strength = min(m.strength for p in ("B", "D") for m in env.scenario.part(p).magnets)
+        assert 0 < max(braced.details["peak_loads"].values()) < strength
         assert braced.ok and outcomes["D_intact"], (
             braced.reason
         )  # seated softly, nothing broke while building

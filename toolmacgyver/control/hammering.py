@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from ._common import _part_pose
 from ._tool import PeakLoads, intact, take_up
 from .grasping import part_world_mesh
-from .motions import CLOSE, Arm, MotionResult, move_to, waypoints
+from .motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, move_to, waypoints
 from .pose import Pose, wxyz_from_rotation
 from .primitives import tool_parts
 
@@ -28,6 +28,13 @@ STRIKE_JOINT_SPEED = 8.0
 MOVE_SPEED_UP = 0.3
 #: After the blow the hammer rests on the nail for this long [s] before it is lifted off.
 STRIKE_HOLD = 0.25
+#: The swing's joint path is traced with the IK in steps of SWING_TRACE_STEP [m] along the line from above the
+#: nail to the bottom of the blow; a step that moves a joint more than SWING_JUMP [rad] is a change of arm
+#: posture (a 7-joint arm holds one hand pose in a family of postures, and the family followed from one end
+#: of a line can end before the other). A blow that crosses one asks the wrist for far more than its torque
+#: (Sawyer: 0.6 rad in 2 mm, 7x the 9 N m of its wrist joints, the hand 2 cm off the line at the nail).
+SWING_TRACE_STEP = 0.002
+SWING_JUMP = 0.1
 #: Directions [deg] of the handle in the horizontal plane tried for the blow, relative to the line from the
 #: robot's base to the nail.
 STRIKE_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0)
@@ -119,7 +126,10 @@ def strike(
 
     The head's striking face (see :func:`_strike_face`) is turned to face down and brought above the nail with
     the handle level, then the grip is driven down at ``speed`` [m/s] to :data:`STRIKE_DEPTH` below the nail
-    head and held there briefly, up to ``max_blows`` times until the nail is in. ``ok`` is the environment's
+    head and held there briefly, up to ``max_blows`` times until the nail is in. The moves there are paced to
+    the joints' torque limits, and the blow follows a joint path traced along its line (:class:`_Swing`); when
+    the arm's posture above the nail cannot follow the line down without a change of posture, the arm is
+    first turned, in place, into one that can. ``ok`` is the environment's
     success check (nail driven at least the spec's ``success_depth`` and no magnet joint broken since the
     reset).
 
@@ -155,17 +165,38 @@ def strike(
                 Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
             )
         if all(arm.reach(p).converged for p in poses):
-            plan = (heading_deg, poses)
-            break
+            swing = _Swing.plan(arm, poses[0], poses[2])
+            if swing is not None:
+                plan = (heading_deg, poses, swing)
+                break
     if plan is None:
         return record.result(
-            False, "unreachable: no heading of the handle puts the hammer's face over the nail"
+            False,
+            "unreachable: no heading of the handle puts the hammer's face over the nail with a swing the arm "
+            "can follow",
         )
-    heading_deg, (above, ready, bottom) = plan
+    heading_deg, (above, ready, bottom), _ = plan
     turn = Pose(site.position, above.quat_wxyz)  # turn the tool over where it is, clear of the table
-    for name, pose in (("turn", turn), ("above", above), ("ready", ready)):
+    swing = None
+    for name, pose in (("turn", turn), ("above", above), ("posture", above), ("ready", ready)):
+        if name == "posture":  # the swing from the posture the arm came in, else turn the arm into one
+            swing = _Swing.plan(arm, above, bottom, start=arm.controller.goal_joints)
+            if swing is None:
+                return record.result(
+                    False,
+                    "unreachable: no swing the arm can follow from above the nail",
+                    heading_deg=heading_deg,
+                )
         moved = move_to(
-            env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.05, settle_steps=30
+            env,
+            pose,
+            gripper=CLOSE,
+            arm=arm,
+            tolerance=0.01,
+            angle_tolerance=0.05,
+            settle_steps=30,
+            posture=None if swing is None else swing.at(pose),
+            paced=True,
         )
         if not moved.ok:
             return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
@@ -183,13 +214,13 @@ def strike(
         while blows < max_blows:
             blows += 1
             controller.max_joint_speed = STRIKE_JOINT_SPEED
-            impact_speeds.append(_blow(env, arm, ready, bottom, speed, head_body))
+            impact_speeds.append(_blow(env, arm, ready, bottom, speed, head_body, swing))
             controller.max_joint_speed = saved_speed
             controller.hold_current()
             if env._check_success() or not intact(env, handle_part):
                 break
-            for pose in waypoints(arm.commanded_pose, ready, period=controller.period, speed=MOVE_SPEED_UP):
-                arm.step(pose, CLOSE)
+            lift = waypoints(arm.commanded_pose, ready, period=controller.period, speed=MOVE_SPEED_UP)
+            arm.follow(lift, CLOSE, joints=[swing.at(pose) for pose in lift])
     finally:
         controller.max_joint_speed = saved_speed
         controller.hold_current()
@@ -236,18 +267,76 @@ def strike(
     )
 
 
-def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int) -> float:
-    """One blow: from ``ready`` down to ``bottom`` at constant ``speed`` [m/s], then a short press; returns the
-    head's speed [m/s] just before the nail first moved (0 if it did not)."""
+class _Swing:
+    """The arm's joint path along the vertical line of the blow, from above the nail to the bottom.
+
+    The blow follows it step by step (the controller's IK starts each step at the path's joints), so the arm
+    keeps one posture and the hand stays on the line.
+    """
+
+    def __init__(self, top: Pose, bottom: Pose, joints: np.ndarray):
+        self.top, self.bottom = top, bottom
+        self.joints = np.asarray(joints, dtype=float)  # (k + 1, n), top to bottom, evenly spaced
+        self.fractions = np.linspace(0.0, 1.0, len(self.joints))
+
+    @classmethod
+    def plan(cls, arm: Arm, top: Pose, bottom: Pose, *, start: np.ndarray | None = None) -> _Swing | None:
+        """The path traced down from ``start`` (n,) [rad], the arm's posture at ``top`` (default: the offline
+        IK's); when that one has to change posture on the way (:data:`SWING_JUMP`), the path traced up from
+        the bottom (the arm is then turned into that posture above the nail). None when neither is
+        continuous."""
+        ik = arm.controller.ik
+        down = None
+        if start is None:
+            reached = arm.reach(top)
+            start = np.asarray(reached.q) if reached.converged else None
+        if start is not None:
+            down, ok = cls._trace(ik, top, bottom, np.asarray(start, dtype=float))
+            if ok:
+                return cls(top, bottom, down)
+        ends = [] if down is None else [down[-1]]
+        end = arm.reach(bottom)
+        if end.converged:
+            ends.append(np.asarray(end.q))
+        for q_end in ends:
+            up, ok = cls._trace(ik, bottom, top, q_end)
+            if ok:
+                return cls(top, bottom, up[::-1])
+        return None
+
+    @staticmethod
+    def _trace(ik, start: Pose, end: Pose, q: np.ndarray) -> tuple[np.ndarray, bool]:
+        """IK solutions (k + 1, n) along the line from ``start`` (where ``q`` is a solution) to ``end``, and
+        whether every step converged without a posture change."""
+        distance = float(np.linalg.norm(end.position - start.position))
+        count = max(2, int(np.ceil(distance / SWING_TRACE_STEP)))
+        path, ok = [np.asarray(q, dtype=float)], True
+        for pose in start.interpolate(end, np.arange(1, count + 1) / count):
+            result = ik.solve(pose, path[-1], position_tol=REACH_IK_TOL, orientation_tol=REACH_IK_ANGLE_TOL)
+            ok = ok and result.converged and float(np.abs(result.q - path[-1]).max()) <= SWING_JUMP
+            path.append(np.array(result.q))
+        return np.array(path), ok
+
+    def at(self, pose: Pose) -> np.ndarray:
+        """The path's joints (n,) [rad] at the height of ``pose`` on the line (clipped to its ends)."""
+        line = self.bottom.position - self.top.position
+        fraction = float(np.clip((pose.position - self.top.position) @ line / (line @ line), 0.0, 1.0))
+        return np.array([np.interp(fraction, self.fractions, j) for j in self.joints.T])
+
+
+def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int, swing: _Swing) -> float:
+    """One blow: from ``ready`` down to ``bottom`` at constant ``speed`` [m/s] along ``swing``, then a short
+    press; returns the head's speed [m/s] just before the nail first moved (0 if it did not)."""
     data = env.sim.data._data
     depth = env.fixture.measure(data)["nail_depth"]
     distance = float(np.linalg.norm(bottom.position - ready.position))
     count = max(2, int(np.ceil(distance / (speed * arm.controller.period))))
-    swing = ready.interpolate(bottom, np.arange(1, count + 1) / count)
+    line = ready.interpolate(bottom, np.arange(1, count + 1) / count)
     hold = int(np.ceil(STRIKE_HOLD / arm.controller.period))
     impact = 0.0
-    for pose in [*swing, *[bottom] * hold]:
+    for pose in [*line, *[bottom] * hold]:
         before = _body_speed(env, head_body)
+        arm.controller.seed(swing.at(pose))
         arm.step(pose, CLOSE)
         if impact == 0.0 and env.fixture.measure(data)["nail_depth"] > depth + 1e-4:
             impact = before

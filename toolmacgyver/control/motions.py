@@ -36,6 +36,18 @@ PATH_CHECKS = 12
 PATH_CHECK_ITERATIONS = 60
 PATH_JUMP = 0.6
 JOINT_PATH_SPEED = 1.0
+#: A paced move lasts long enough that every joint's peak acceleration along the minimum-jerk profile (10/sqrt(3)
+#: times its travel over the duration squared) stays within PACE_FRACTION of what its actuator can give it: the
+#: torque limit less the present gravity load, over the joint's inertia (mass-matrix diagonal, with the
+#: armature). Sawyer's wrist (9 N m, armature 1 kg m^2) is the joint this slows. Measured on the hammer's
+#: turn-over (hammer scene, seed 0): unpaced (1.05 s) its joint-4 torque command saturates 20-fold, the hand
+#: leaves the path by 19 cm and B+C's joint breaks at 11.2 N before the blow; at 0.5 (1.3 s) still 17-fold and
+#: 17 cm (the diagonal ignores the coupling with the other joints); at 0.2 (2.1 s) 6-fold, 5 cm, 4.7 N.
+PACE_FRACTION = 0.2
+MIN_JERK_PEAK_ACCELERATION = 10.0 / np.sqrt(3.0)
+#: A move told which arm posture to arrive in takes the straight line only when the IK following it ends within
+#: this [rad] (every joint) of that posture.
+POSTURE_TOL = 0.05
 #: A move has arrived when the grip site is this close [m] to its goal ...
 REACH_TOL = 0.004
 #: ... and turned to within this angle [rad].
@@ -173,6 +185,18 @@ class Arm:
                 result = retry
         return result
 
+    def paced_duration(self, travel: np.ndarray) -> float:
+        """The shortest duration [s] of a minimum-jerk move of the arm joints by ``travel`` (n,) [rad] within
+        the joints' torque limits (see :data:`PACE_FRACTION`)."""
+        model, data = self.model, self.data
+        dofs = self.controller.ik.dof_indices
+        inertia = data.qM[model.dof_Madr[dofs]]
+        part = self.controller.part_controllers[self.controller.arm]
+        limit = np.abs(np.asarray(part.actuator_max, dtype=float))
+        available = np.maximum(limit - np.abs(data.qfrc_bias[dofs]), 0.1 * limit)
+        acceleration = PACE_FRACTION * available / inertia
+        return float(np.sqrt(MIN_JERK_PEAK_ACCELERATION * np.abs(travel) / acceleration).max())
+
     # -- stepping ----------------------------------------------------------------------------------------
 
     def record(self) -> Record:
@@ -279,19 +303,30 @@ def waypoints(
 
 
 def plan_path(
-    arm: Arm, goal: Pose, q_goal: np.ndarray, *, speed: float = MOVE_SPEED, angular_speed: float = TURN_SPEED
+    arm: Arm,
+    goal: Pose,
+    q_goal: np.ndarray,
+    *,
+    speed: float = MOVE_SPEED,
+    angular_speed: float = TURN_SPEED,
+    arrive_at: bool = False,
+    paced: bool = False,
 ) -> tuple[list[Pose], str, list[np.ndarray] | None]:
     """Waypoints from the commanded pose to ``goal``: a straight line (``"cartesian"``) when the IK can follow
     it continuously from the present joint goal, else (``"joint"``) the poses along a joint-space path to
     ``q_goal`` (n,) [rad], an IK solution at ``goal`` (joint limits or a change of arm posture in the way),
-    with the path's joint vectors (None for a straight line).
+    with the path's joint vectors (None for a straight line). With ``arrive_at``, the straight line must also
+    end within :data:`POSTURE_TOL` of ``q_goal`` (a 7-joint arm reaches one pose in many postures). With
+    ``paced``, the move is slowed where the joints' torque limits need it (:meth:`Arm.paced_duration`), and a
+    straight line comes with its joint vectors too (the IK traced along it offline), so that the controller
+    follows the traced posture instead of drifting in the arm's null space.
     """
     period = arm.controller.period
     path = waypoints(arm.commanded_pose, goal, period=period, speed=speed, angular_speed=angular_speed)
     ik = arm.controller.ik
     q = arm.controller.goal_joints
     stride = max(1, len(path) // PATH_CHECKS)
-    feasible = True
+    feasible, travel = True, np.zeros(len(q))
     for pose in [*path[stride - 1 :: stride], path[-1]]:
         result = ik.solve(
             pose,
@@ -303,16 +338,45 @@ def plan_path(
         if not result.converged or np.abs(result.q - q).max() > PATH_JUMP:
             feasible = False
             break
+        travel += np.abs(result.q - q)
         q = np.array(result.q)
-    if feasible:
+    if feasible and arrive_at:
+        feasible = bool(np.abs(q - np.asarray(q_goal)).max() <= POSTURE_TOL)
+    if feasible and not paced:
         return path, "cartesian", None
+    if feasible:
+        joints = _trace(ik, path, arm.controller.goal_joints)
+        travel = np.abs(np.diff([arm.controller.goal_joints, *joints], axis=0)).sum(axis=0)
+        needed = arm.paced_duration(travel)
+        if needed > len(path) * period:
+            scale = len(path) * period / needed
+            path = waypoints(
+                arm.commanded_pose,
+                goal,
+                period=period,
+                speed=speed * scale,
+                angular_speed=angular_speed * scale,
+            )
+            joints = _trace(ik, path, arm.controller.goal_joints)
+        return path, "cartesian", joints
     q_start = arm.controller.goal_joints
     duration = max(len(path) * period, float(np.abs(q_goal - q_start).max()) / JOINT_PATH_SPEED)
+    if paced:
+        duration = max(duration, arm.paced_duration(q_goal - q_start))
     count = int(np.ceil(duration / period))
     t = np.arange(1, count + 1) / count
     s = 10 * t**3 - 15 * t**4 + 6 * t**5
     joints = [q_start + f * (q_goal - q_start) for f in s]
     return [ik.forward(q) for q in joints], "joint", joints
+
+
+def _trace(ik, path: list[Pose], q: np.ndarray) -> list[np.ndarray]:
+    """IK solutions along ``path``, each started from the one before (the first from ``q``)."""
+    joints = []
+    for pose in path:
+        q = np.array(ik.solve(pose, q, position_tol=REACH_IK_TOL, orientation_tol=REACH_IK_ANGLE_TOL).q)
+        joints.append(q)
+    return joints
 
 
 def move_to(
@@ -325,6 +389,8 @@ def move_to(
     tolerance: float = REACH_TOL,
     angle_tolerance: float = TURN_TOL,
     settle_steps: int = 20,
+    posture: np.ndarray | None = None,
+    paced: bool = False,
     arm: Arm | None = None,
 ) -> MotionResult:
     """Move the grip site to ``pose`` through interpolated waypoints (see :func:`waypoints`).
@@ -332,6 +398,9 @@ def move_to(
     The goal is checked with the offline IK first: an unreachable one fails at once (``"unreachable: ..."``),
     without moving. A move that ends farther than ``tolerance`` [m] / ``angle_tolerance`` [rad] from the goal
     (stopped by a contact, say) fails with ``"blocked: ..."``. ``gripper`` keeps its last command by default.
+    ``posture`` (n,) [rad], an IK solution at ``pose``, is the arm posture to arrive in (a joint-space path
+    when the straight line would end in another one). ``paced`` slows the move where the joints' torque
+    limits need it (see :func:`plan_path`).
     """
     if not isinstance(pose, Pose):
         raise InputError(f"pose must be a toolmacgyver.control.Pose, got {type(pose).__name__}")
@@ -346,7 +415,23 @@ def move_to(
             ik_position_error=ik.position_error,
             ik_orientation_error=ik.orientation_error,
         )
-    path, mode, joints = plan_path(arm, pose, ik.q, speed=speed, angular_speed=angular_speed)
+    if posture is not None:
+        posture = np.asarray(posture, dtype=float)
+        position_error, angle = arm.controller.ik.forward(posture).distance(pose)
+        if position_error > REACH_IK_TOL or angle > REACH_IK_ANGLE_TOL:
+            raise InputError(
+                f"posture puts the grip site {position_error * 1e3:.1f} mm / {np.degrees(angle):.1f} deg "
+                "from the pose: it must be an IK solution at the pose"
+            )
+    path, mode, joints = plan_path(
+        arm,
+        pose,
+        ik.q if posture is None else posture,
+        speed=speed,
+        angular_speed=angular_speed,
+        arrive_at=posture is not None,
+        paced=paced,
+    )
     arm.follow(path, gripper, joints=joints)
     position_error, angle = arm.settle(
         pose, gripper=gripper, max_steps=settle_steps, tolerance=tolerance, angle_tolerance=angle_tolerance
