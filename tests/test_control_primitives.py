@@ -152,17 +152,21 @@ def test_spatula_slides_and_lifts_with_the_blade_attached(robot):
 
 
 @pytest.mark.slow
-def test_spoon_scoops_with_the_scoop_attached():
+def test_the_spoon_carries_beans_out_of_the_heap_with_the_scoop_attached():
+    """B+D (Panda): the scoop skims the heap, levels and lifts at least ``success_beans`` beans above the
+    rim, resting in it; the joint holds."""
     env = make_env("ToolConstructionSpoon", "Panda", seed=0)
     try:
         env.reset()
         arm, built = _build(env, "B", 0, "D", 1)
         assert built.ok, built.reason
         result = scoop(env, "B", arm=arm)
-        assert not result.reason.startswith("unreachable"), result.reason
-        assert _engaged(env, "B", "D")
-        assert result.ok == bool(env._check_success())
-        assert 0 <= result.details["beans_carried"] <= env.fixture.spec.beans
+        assert result.ok, result.reason
+        assert _engaged(env, "B", "D") and env.tool_intact()
+        spec = env.fixture.spec
+        assert spec.success_beans <= result.details["beans_carried"] <= result.details["beans_above_rim"]
+        strength = min(m.strength for p in ("B", "D") for m in env.scenario.part(p).magnets)
+        assert 0 < max(result.details["peak_loads"].values()) < strength
     finally:
         env.close()
 

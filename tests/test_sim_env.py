@@ -219,6 +219,96 @@ def test_beans_count_only_when_carried_above_the_rim():
         env.close()
 
 
+#: The settled heap: its beans lie within this fraction of the bowl's inner radius from the middle, and it
+#: stands at least HEAP_MIN_LAYERS beans high.
+HEAP_FRACTION = 0.5
+HEAP_MIN_LAYERS = 2
+#: Awake, the stored rest poses of the beans move less than this [m] over half a second.
+REST_TOL = 0.001
+
+
+def _bean_positions(env):
+    data = env.sim.data._data
+    return np.array([data.xpos[b] for b in env.fixture._bean_bodies])
+
+
+def test_the_beans_start_asleep_in_a_heap_at_rest_in_the_middle_of_the_bowl():
+    env = _make("ToolConstructionSpoon", seed=0)
+    try:
+        env.reset()
+        model, data = env.sim.model._model, env.sim.data._data
+        spec = env.scenario.fixture
+        bowl = data.xpos[model.body("fixture_bowl").id]
+        beans = _bean_positions(env)
+        assert np.hypot(*(beans[:, :2] - bowl[:2]).T).max() <= HEAP_FRACTION * spec.radius
+        floor = bowl[2] + spec.wall_thickness
+        assert beans[:, 2].max() - floor >= (2 * HEAP_MIN_LAYERS - 1) * spec.bean_radius
+        assert all(data.body_awake[b] == mujoco.mjtSleepState.mjS_ASLEEP for b in env.fixture._bean_bodies)
+        # Woken (sleeping off), the heap stays where it is: the stored poses are a rest state, not a drop.
+        model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        for _ in range(10):
+            env.step(np.zeros(env.action_dim))
+        assert np.abs(_bean_positions(env) - beans).max() < REST_TOL
+    finally:
+        env.close()
+
+
+def test_a_disturbed_bean_wakes_up_and_falls_back_onto_the_heap():
+    env = _make("ToolConstructionSpoon", seed=0)
+    try:
+        env.reset()
+        data = env.sim.data._data
+        fixture = env.fixture
+        top = int(np.argmax(_bean_positions(env)[:, 2]))
+        adr = fixture._bean_qpos[top]
+        start = data.qpos[adr + 2]
+        data.qpos[adr + 2] += 0.03
+        for _ in range(20):
+            env.step(np.zeros(env.action_dim))
+        assert abs(data.qpos[adr + 2] - start) < 2 * env.scenario.fixture.bean_radius
+        assert data.qpos[adr + 2] < start + 0.03 - REST_TOL
+    finally:
+        env.close()
+
+
+def test_beans_resting_in_a_scoop_above_the_rim_count_as_carried():
+    """Scripted: the scoop D held level above the bowl with beans in its hollow is a success; the same beans
+    above the rim without a scoop under them (in free fall) are not carried."""
+    env = _make("ToolConstructionSpoon", seed=0)
+    try:
+        env.reset()
+        model, data = env.sim.model._model, env.sim.data._data
+        spec, fixture = env.scenario.fixture, env.fixture
+        scoop = env.scenario.part("D").scoop
+        bowl = data.xpos[model.body("fixture_bowl").id]
+        rim = bowl + np.array([0.0, 0.0, spec.depth + 0.06])
+        part_adr = env._free_qpos(env.parts["D"])
+        data.qpos[part_adr : part_adr + 7] = [*rim, 1, 0, 0, 0]
+        for k in range(spec.success_beans):  # dropped into the hollow from just above the rim
+            angle = 2 * np.pi * k / spec.success_beans
+            ring = 0.4 * (scoop.radius - spec.bean_radius) * np.array([np.cos(angle), np.sin(angle), 0.0])
+            adr = fixture._bean_qpos[k]
+            data.qpos[adr : adr + 7] = [*(rim + ring + [0.0, 0.0, spec.bean_radius]), 1, 0, 0, 0]
+        held = data.qpos[part_adr : part_adr + 7].copy()
+        dof = int(model.body_dofadr[model.body("part_D_root").id])
+        # A scoop held by the arm stays awake with everything on it; held kinematically here, the scoop and its
+        # beans would fall asleep, and MuJoCo reports no contacts of sleeping bodies.
+        model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        for _ in range(250):  # the scoop held still (kinematically) while the beans fall in and settle
+            data.qpos[part_adr : part_adr + 7] = held
+            data.qvel[dof : dof + 6] = 0.0
+            mujoco.mj_step(model, data)
+        measured = fixture.measure(data)
+        assert measured["beans_carried"] == spec.success_beans and fixture.success(data)
+        data.qpos[part_adr : part_adr + 3] = rim + np.array([0.0, 0.3, 0.0])  # the scoop away
+        mujoco.mj_forward(model, data)
+        measured = fixture.measure(data)
+        assert measured["beans_above_rim"] >= spec.success_beans and measured["beans_carried"] == 0
+        assert not fixture.success(data)
+    finally:
+        env.close()
+
+
 #: The arched leaf's middle stands this close [m] to twice its rib radius above the table once settled.
 ARCH_TOL = 0.001
 

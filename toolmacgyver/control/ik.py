@@ -8,6 +8,7 @@ task towards a rest posture. "Did not converge" is a result (:class:`IKResult`),
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -121,6 +122,11 @@ class ArmIK:
         rest: ArrayLike | None = None,
         options: IKOptions | None = None,
     ):
+        if model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP:
+            # The solver's own data starts with every ``init`` tree asleep and MuJoCo refuses constraints on
+            # sleeping geoms; the IK only evaluates kinematics, so it works on a copy with sleeping off.
+            model = copy.copy(model)
+            model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         self.model = model
         self.options = options or IKOptions()
         self.joints = tuple(joints)

@@ -10,12 +10,16 @@ from ._tool import PeakLoads, head_geometry, holding_tool, intact
 from .motions import CLOSE, Arm, MotionResult, move_to
 from .pose import Pose, wxyz_from_rotation
 
-#: The scoop enters the bowl pitched this much [deg] towards the drag (its far rim low), drags this far [m]
-#: across the bowl's floor (its lowest point SCOOP_CLEARANCE [m] above it) while levelling, and lifts.
+#: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
+#: facing the beans), its back SCOOP_BACK_MARGIN [m] inside the bowl's near wall and its lowest point
+#: SCOOP_CLEARANCE [m] above the floor; it drags along the floor through the heap in the bowl's middle until
+#: its centre is SCOOP_PAST [m] beyond the bowl's centre, levels there (the beans that rode in are trapped)
+#: and lifts SCOOP_LIFT [m], all at SCOOP_SPEED [m/s].
 SCOOP_PITCH_DEG = 35.0
-SCOOP_DRAG = 0.05
-SCOOP_CLEARANCE = 0.004
-SCOOP_SPEED = 0.05
+SCOOP_BACK_MARGIN = 0.008
+SCOOP_PAST = 0.01
+SCOOP_CLEARANCE = 0.014
+SCOOP_SPEED = 0.04
 SCOOP_LIFT = 0.12
 SCOOP_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
 #: Vertices within this distance [m] of a support plane count as lying on it (a scoop's rim).
@@ -34,11 +38,14 @@ def _opening(points: np.ndarray) -> np.ndarray:
 
 
 def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
-    """Dip the held spoon into the bowl, drag it across the floor through the beans, level it and lift.
+    """Dip the held spoon into the bowl beside the heap of beans, drag it through the heap, level it and lift.
 
     The spoon is pitched :data:`SCOOP_PITCH_DEG` about its side axis so the opening faces the drag and the
-    handle rises out of the bowl; the scoop's lowest point is held :data:`SCOOP_CLEARANCE` above the floor
-    while it drags :data:`SCOOP_DRAG` and levels off, then it lifts :data:`SCOOP_LIFT`. ``ok`` is the
+    handle rises out of the bowl. It enters with its back just inside the near wall and its lowest point
+    :data:`SCOOP_CLEARANCE` above the floor (about one bean above it: skimming the heap's upper layers, which
+    flow into the scoop, instead of ploughing the bottom layer, which wedges beans under the rim and loads
+    the magnets), drags until its centre is :data:`SCOOP_PAST` beyond the bowl's centre, levels off there and
+    lifts :data:`SCOOP_LIFT`. ``ok`` is the
     environment's success check (at least ``success_beans`` carried above the rim); ``details``:
     ``beans_carried``, ``beans_above_rim``, ``peak_loads`` [N], ``heading_deg``.
     """
@@ -65,40 +72,49 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     base = np.asarray(env.robots[0].base_pos)
     radial = np.array([*(bowl[:2] - base[:2]), 0.0])
     radial /= np.linalg.norm(radial)
+    inner = spec.radius - spec.wall_thickness
     plan = None
     for heading_deg in SCOOP_HEADINGS_DEG:
         forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
         side = np.cross([0.0, 0.0, 1.0], forward)
-        poses = []
-        for pitch_deg, along, up in (
-            (SCOOP_PITCH_DEG, -0.5, 0.08),
-            (SCOOP_PITCH_DEG, -0.5, 0.0),
-            (0.0, 0.5, 0.0),
-            (0.0, 0.5, SCOOP_LIFT),
-        ):
+
+        def placed(pitch_deg, along, up, forward=forward, side=side):
+            """The hand pose that puts the scoop pitched ``pitch_deg``, its centre ``along`` [m] from the
+            bowl's centre towards ``forward`` and its lowest point ``up`` [m] above the dragging height."""
             pitch = Rotation.from_rotvec(side * np.radians(pitch_deg))
             target = np.column_stack([pitch.apply([0.0, 0.0, 1.0]), pitch.apply(forward)])
             rotation = Rotation.align_vectors(
                 target.T, np.column_stack([opening_part, handle_axis]).T, weights=[10.0, 1.0]
             )[0].as_matrix()
-            world = points_part @ rotation.T
-            centre = bowl + forward * (along * SCOOP_DRAG)
+            world = (points_part - centre_part) @ rotation.T
+            if along is None:  # the scoop's back just inside the near wall
+                along = -inner + SCOOP_BACK_MARGIN - float((world @ forward).min())
+            centre = bowl + forward * along
             low = floor + SCOOP_CLEARANCE - world[:, 2].min() + up
-            origin = np.array([*(centre[:2] - (rotation @ centre_part)[:2]), low])
-            poses.append(
-                Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
-            )
+            origin = np.array([*centre[:2], low]) - rotation @ centre_part
+            pose = Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
+            return pose, along
+
+        dip, start = placed(SCOOP_PITCH_DEG, None, 0.0)
+        poses = [
+            placed(SCOOP_PITCH_DEG, start, 0.08)[0],
+            dip,
+            placed(SCOOP_PITCH_DEG, SCOOP_PAST, 0.0)[0],
+            placed(0.0, SCOOP_PAST, 0.0)[0],
+            placed(0.0, SCOOP_PAST, SCOOP_LIFT)[0],
+        ]
         if all(arm.reach(p).converged for p in poses):
             plan = (heading_deg, poses)
             break
     if plan is None:
         return record.result(False, "unreachable: no heading puts the spoon into the bowl")
-    heading_deg, (above, dip, dragged, lifted_pose) = plan
+    heading_deg, (above, dip, dragged, levelled, lifted_pose) = plan
     peaks = PeakLoads(env)
     stages = (
         ("above", above, None),
         ("dip", dip, SCOOP_SPEED),
         ("drag", dragged, SCOOP_SPEED),
+        ("level", levelled, SCOOP_SPEED),
         ("lift", lifted_pose, SCOOP_SPEED),
     )
     for name, pose, speed in stages:

@@ -23,7 +23,7 @@ from robosuite.utils.mjcf_utils import new_element
 from robosuite.utils.observables import Observable, sensor
 
 from ..errors import InputError
-from .fixtures import make_fixture
+from .fixtures import enable_sleeping, make_fixture
 from .grasp import GraspAssist
 from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
 from .magnets import Magnet, MagnetPair, MagnetSystem
@@ -173,6 +173,8 @@ class ToolConstructionEnv(ManipulationEnv):
             )
         self.fixture = make_fixture(self.scenario.fixture)
         self.fixture.add_to(self.model.worldbody, self.table_offset)
+        if self.fixture.sleeping:
+            enable_sleeping(self.model.root)
         gripper = self._gripper_model()
         self.grasp_assist = GraspAssist(
             gripper_body=gripper.root_body,

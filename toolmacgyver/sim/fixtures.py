@@ -13,6 +13,29 @@ from robosuite.utils.mjcf_utils import array_to_string, new_body, new_element, n
 
 #: A bean or the lettuce counts as lifted only this far [m] above where it must clear (rim, rest height).
 LIFT_MARGIN = 0.005
+#: Beans start in a heap in the middle of the bowl: hexagonal layers of beans BEAN_GAP [m] apart (surface to
+#: surface), each layer's disc HEAP_STEP bean diameters narrower than the one below it and offset into its
+#: hollows. Bean friction (sliding, torsional, rolling; condim 6) keeps the heap standing instead of spreading
+#: into a single layer over the floor, which a scoop only pushes about.
+BEAN_GAP = 0.0005
+HEAP_STEP = 0.5
+BEAN_FRICTION = "0.8 0.005 0.0002"
+#: Scenes with loose small bodies (beans) let MuJoCo put trees to sleep whose speeds stay below this [m/s,
+#: rad/s]: a settled heap of beans keeps creeping at ~1e-4 and would never sleep at MuJoCo's default.
+SLEEP_TOLERANCE = 0.002
+#: The beans are given at most this long [s] of simulated time to come to rest in the bowl.
+SETTLE_LIMIT = 3.0
+
+
+def enable_sleeping(root) -> None:
+    """Turn on MuJoCo's sleeping in the MJCF ``root``'s ``<option>`` with :data:`SLEEP_TOLERANCE`."""
+    option = root.find("option")
+    option.set("sleep_tolerance", f"{SLEEP_TOLERANCE:g}")
+    flag = option.find("flag")
+    if flag is None:
+        flag = new_element("flag", name=None)
+        option.append(flag)
+    flag.set("sleep", "enable")
 
 
 def _add_solid(body, name, visual_name, kind, size, colour, *, pos=(0, 0, 0), quat=(1, 0, 0, 0), **physics):
@@ -32,6 +55,9 @@ class Fixture:
     """Base class: ``add_to(worldbody, table_top)``, ``bind(model)``, ``reset(data, rng)``, ``measure(data)``."""
 
     spec = None
+    #: Whether the scene turns on MuJoCo's sleeping (bodies at rest are not simulated until something touches
+    #: them, an equality binds them or their state is set), for fixtures made of many small loose bodies.
+    sleeping = False
 
     def add_to(self, worldbody, table_top: np.ndarray) -> None:
         raise NotImplementedError
@@ -143,9 +169,12 @@ class BowlFixture(Fixture):
     """A bowl fixed to the table with beans (small free spheres) in it.
 
     Success: at least ``success_beans`` beans higher than the rim that rest on a part or on such a bean.
+    Resting is read from the contacts, and MuJoCo reports none for sleeping bodies: a scoop held by the arm
+    stays awake with everything on it (the robot never sleeps), a scoop left resting somewhere does not.
     """
 
     WALL_SEGMENTS = 16
+    sleeping = True  # forty beans awake cost 2.7 ms of physics per env.step spread out, ~20 ms in a heap
 
     def __init__(self, spec):
         self.spec = spec
@@ -154,6 +183,13 @@ class BowlFixture(Fixture):
         s = self.spec
         base = np.array([table_top[0] + s.position[0], table_top[1] + s.position[1], table_top[2]])
         bowl = _body(worldbody, "fixture_bowl", base)
+        self._add_bowl(bowl)
+        self._bean_starts = self._settled(base, self._bean_layout(base))
+        self._add_beans(worldbody, self._bean_starts, sleep="init")
+        self._rim_z = base[2] + s.depth
+
+    def _add_bowl(self, bowl):
+        s = self.spec
         colour = (0.85, 0.85, 0.8, 1)
         t = s.wall_thickness
         geoms = [("bottom", "cylinder", (s.radius, t / 2), (0, 0, t / 2), (1, 0, 0, 0))]
@@ -167,9 +203,14 @@ class BowlFixture(Fixture):
             _add_solid(
                 bowl, f"fixture_bowl_{name}", f"fixture_bowl_{name}_v", kind, size, colour, pos=pos, quat=quat
             )
-        self._bean_starts = self._bean_layout(base)
-        for k, start in enumerate(self._bean_starts):
-            bean = _body(worldbody, f"fixture_bean{k}", start)
+
+    def _add_beans(self, worldbody, starts, *, sleep):
+        s = self.spec
+        for k, start in enumerate(starts):
+            bean = _body(worldbody, f"fixture_bean{k}", start[:3])
+            if len(start) > 3:
+                bean.set("quat", array_to_string(start[3:]))
+            bean.set("sleep", sleep)
             bean.append(new_element("joint", name=f"fixture_bean{k}_joint", type="free", damping="0.0001"))
             _add_solid(
                 bean,
@@ -179,26 +220,64 @@ class BowlFixture(Fixture):
                 (s.bean_radius,),
                 (0.55, 0.3, 0.15, 1),
                 mass=f"{s.bean_mass:.4g}",
-                friction="0.8 0.005 0.0001",
+                friction=BEAN_FRICTION,
+                condim="6",
             )
-        self._rim_z = base[2] + s.depth
+
+    def _settled(self, base, lattice):
+        """Where the beans come to rest when dropped from ``lattice`` into the bowl (poses (n, 7)).
+
+        They settle once, in a scene of the bowl and the beans alone with the task's physics options, so
+        that every reset puts them back at rest and asleep (MuJoCo's sleep policy ``init``): a resting heap
+        costs nothing to simulate until the spoon touches it, and nothing settles again after a reset.
+        """
+        from robosuite.models.world import MujocoWorldBase
+
+        world = MujocoWorldBase()
+        enable_sleeping(world.root)
+        bowl = _body(world.worldbody, "fixture_bowl", base)
+        self._add_bowl(bowl)
+        self._add_beans(world.worldbody, lattice, sleep="allowed")
+        model = world.get_model(mode="mujoco")
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        for _ in range(int(SETTLE_LIMIT / model.opt.timestep)):
+            mujoco.mj_step(model, data)
+            if data.ntree_awake == 0:
+                break
+        return [data.qpos[7 * k : 7 * k + 7].copy() for k in range(len(lattice))]
 
     def _bean_layout(self, base):
+        """Start positions of the beans: a heap of hexagonal layers in the middle of the floor (see
+        :data:`HEAP_STEP`), its base as narrow as holds them all, each layer in the hollows of the one below."""
         s = self.spec
-        spacing = 2.2 * s.bean_radius
-        usable = s.radius - s.wall_thickness - s.bean_radius
-        per_layer = [
-            (x, y)
-            for x in np.arange(-usable, usable + 1e-9, spacing)
-            for y in np.arange(-usable, usable + 1e-9, spacing)
-            if x * x + y * y <= usable * usable
-        ]
+        pitch = 2 * s.bean_radius + BEAN_GAP
+        usable = s.radius - s.wall_thickness - s.bean_radius - BEAN_GAP
+        rows = np.arange(-int(usable / pitch) - 1, int(usable / pitch) + 2)
+        lattice = np.array([(i + 0.5 * j, j * np.sqrt(3) / 2) for i in rows for j in rows]) * pitch
+
+        def layers(base_reach):
+            """The heap's layers (each an (n, 2) array of sites, middle first) on a base of this radius."""
+            out, layer = [], 0
+            while (reach := base_reach - layer * HEAP_STEP * 2 * s.bean_radius) >= 0:
+                sites = lattice + (layer % 3) * pitch * np.array([0.5, np.sqrt(3) / 6])
+                sites = sites[np.hypot(*sites.T) <= reach + 1e-9]
+                out.append(sites[np.argsort(np.hypot(*sites.T), kind="stable")])
+                layer += 1
+            return out
+
+        base_reach = next(
+            (r for r in np.arange(pitch, usable + 1e-9, pitch / 4) if sum(map(len, layers(r))) >= s.beans),
+            None,
+        )
+        heap = layers(base_reach if base_reach is not None else usable)
         starts = []
-        for k in range(s.beans):
-            layer, index = divmod(k, len(per_layer))
-            x, y = per_layer[index]
-            z = s.wall_thickness + s.bean_radius * (1.1 + 2.2 * layer)
-            starts.append(base + np.array([x, y, z]))
+        for layer, sites in enumerate(heap):
+            z = s.wall_thickness + s.bean_radius + BEAN_GAP + layer * pitch * np.sqrt(2.0 / 3.0)
+            starts += [base + np.array([x, y, z]) for x, y in sites[: s.beans - len(starts)]]
+        while len(starts) < s.beans:  # more beans than the widest heap holds: stack the rest over the middle
+            z = starts[-1][2] + pitch
+            starts += [base + np.array([x, y, z]) for x, y in heap[0][: s.beans - len(starts)]]
         return starts
 
     def bind(self, model, part_bodies, gripper_geoms):
@@ -210,10 +289,13 @@ class BowlFixture(Fixture):
             int(model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, f"fixture_bean{k}_joint")])
             for k in range(self.spec.beans)
         ]
+        self._bean_dofs = [int(model.body_dofadr[b]) for b in self._bean_bodies]
 
     def reset(self, data, rng):
         for start, adr in zip(self._bean_starts, self._bean_qpos, strict=True):
-            data.qpos[adr : adr + 7] = [*start, 1, 0, 0, 0]
+            data.qpos[adr : adr + 7] = start
+        for dof in self._bean_dofs:
+            data.qvel[dof : dof + 6] = 0.0
 
     def measure(self, data):
         model = self._model
