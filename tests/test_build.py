@@ -158,6 +158,17 @@ def test_the_spatula_reproduces_the_paper_with_the_panda(tmp_path):
 
 
 @pytest.mark.slow
+def test_the_spoon_reproduces_the_paper_with_the_panda(tmp_path):
+    """Paper, section VI: C, the closer-shaped scoop, has no magnets and is ruled out (e_att = inf); B+D,
+    ranked first, carries beans out of the bowl at the first attempt."""
+    report = run_build("spoon", BuildOptions(robot="Panda", seed=0, out_dir=tmp_path))
+    assert [(a.construction, a.success) for a in report.attempts] == [(("B", "D"), True)], [
+        (a.construction, a.reason) for a in report.attempts
+    ]
+    assert all(np.isinf(c.e_att) for c in report.ranking if "C" in c.parts)
+
+
+@pytest.mark.slow
 def test_unknown_attachments_find_a_working_spatula_within_four_constructions(tmp_path):
     """Paper, section V.B / VI: without the magnets' places the robot tries the candidate points P of each
     construction in turn; a working tool turns up within the first 4 constructions."""
