@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import toolmacgyver  # noqa: F401  (registers the environments)
+from toolmacgyver.sim.magnets import MagnetEvent
 
 TASKS = ("ToolConstructionHammer", "ToolConstructionSpoon", "ToolConstructionSpatula")
 #: Parts resting on the table move less than this [m] over a second of zero actions.
@@ -199,7 +200,12 @@ def test_lettuce_success_needs_a_part_under_it():
         resting = lifted + np.array([0.0, 0.0, top + half[2] - 1e-4])
         data.qpos[fixture._qpos : fixture._qpos + 7] = [*resting, 1, 0, 0, 0]
         mujoco.mj_forward(model, data)
-        assert fixture.success(data)
+        assert fixture.success(data) and env._check_success()
+        # A magnet joint that broke on the way fails the test, even where the magnets snapped back together.
+        env.magnets.events.append(
+            MagnetEvent(time=0.0, kind="broke", pair=0, parts=("C", "D"), magnets=(0, 0))
+        )
+        assert fixture.success(data) and not env._check_success()
     finally:
         env.close()
 

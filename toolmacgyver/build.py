@@ -37,13 +37,19 @@ SETTLE_STEPS = 10
 REFERENCE_POINTS = 2000
 #: With unknown attachments each construction takes several attempts (one per place tried), so the default
 #: attempt budget is the scenario's ``max_attempts`` times this.
-UNKNOWN_ATTEMPTS_FACTOR = 4
+UNKNOWN_ATTEMPTS_FACTOR = 8
 #: Unknown attachments: a face's place is the outermost cloud point within this distance [m] of the line
 #: through the face's centre along its normal (see :func:`_surface`).
 SURFACE_RADIUS = 0.008
 #: Unknown attachments: a point P within this fraction of the largest normalised coordinate of the face it
 #: is on is also offered at the neighbouring face (P near an edge).
 EDGE_FRACTION = 0.75
+#: Unknown attachments: a footprint whose convex hull covers at least this fraction of the disc around it is
+#: round (a dish, a disc; a square covers 0.64): it has no faces, so its sides are offered every
+#: RADIAL_STEP_DEG [deg] around it, starting at the first P's bearing. A magnet anywhere on the rim then lies
+#: within half a step of one of them (22.5 deg at a 3 cm radius: 12 mm, inside a 15 mm capture).
+ROUND_FOOTPRINT = 0.85
+RADIAL_STEP_DEG = 45.0
 
 
 @dataclass(frozen=True)
@@ -398,6 +404,7 @@ def _attempt(
     attempt.attachment = {"held_part": handle, "target_part": head, **held.describe(), **target.describe()}
 
     def stage(name: str, result) -> bool:
+        details = dict(result.details)
         attempt.stages.append(
             {
                 "stage": name,
@@ -405,10 +412,12 @@ def _attempt(
                 "reason": result.reason,
                 "steps": result.steps,
                 "sim_time": round(result.sim_time, 3),
+                # what the motion measured: beans carried, the nail's depth, the heading used ...
+                "details": {k: v for k, v in details.items() if k != "peak_loads"},
             }
         )
         attempt.events.extend(dict(e) for e in result.events)
-        for pair, load in dict(result.details).get("peak_loads", {}).items():
+        for pair, load in details.get("peak_loads", {}).items():
             attempt.peak_loads[str(pair)] = max(attempt.peak_loads.get(str(pair), 0.0), float(load))
         if not result.ok:
             attempt.reason = f"{name}: {result.reason}"
@@ -487,8 +496,8 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
         return [(_AttachPoint(held_part, int(joint.attachments[0]), None, "held"), target)]
     places, tried = [], set()
     parts = construction.parts[:2]
-    boxes = {part: _upright_box(seen.clouds[part]) for part in parts}
     first = [np.asarray(construction.plans[0].joints[0].points_part[side]) for side in (0, 1)]
+    boxes = {part: _upright_box(seen.clouds[part], toward=first[side]) for side, part in enumerate(parts)}
     for plan in [*construction.plans, None]:
         sides = []
         for side, role in ((0, "held"), (1, "target")):
@@ -514,12 +523,29 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
 
 
 def _all_faces(box: _Box) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]]:
-    """The four sides and the top of ``box``: ``(key, centre (3,), outward normal (3,))``."""
+    """The sides and the top of ``box``: ``(key, centre (3,), outward normal (3,))``; a round box's sides are
+    its radial directions (:func:`_radial_face`)."""
+    if box.round:
+        sides = [_radial_face(box, k) for k in range(round(360.0 / RADIAL_STEP_DEG))]
+        return [*sides, _top_face(box)]
     faces = []
     for axis, sign in ((0, 1), (0, -1), (1, 1), (1, -1), (2, 1)):
         normal = sign * box.axes[:, axis]
         faces.append(((axis, sign), box.centre + normal * box.half[axis], normal))
     return faces
+
+
+def _top_face(box: _Box) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
+    return (2, 1), box.centre + box.axes[:, 2] * box.half[2], box.axes[:, 2].copy()
+
+
+def _radial_face(box: _Box, k: int) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
+    """The ``k``-th side of a round box: outward along the box's first axis turned by k RADIAL_STEP_DEG about
+    the vertical, on the circle through the footprint's corners-free extent (its half width)."""
+    angle = np.radians(k * RADIAL_STEP_DEG)
+    u, v = box.axes[:, 0], box.axes[:, 1]
+    normal = np.cos(angle) * u + np.sin(angle) * v
+    return (3, k), box.centre + normal * box.half[0], normal
 
 
 def _surface(cloud: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -540,16 +566,22 @@ class _Box:
     centre: np.ndarray
     axes: np.ndarray
     half: np.ndarray
+    round: bool = False
 
 
-def _upright_box(cloud: np.ndarray) -> _Box:
+def _upright_box(cloud: np.ndarray, toward: np.ndarray | None = None) -> _Box:
     """The smallest-footprint box with vertical sides around a part's cloud (n, 3) lying on the table: the
     footprint's minimum-area rectangle (over the directions of its convex hull's edges), its height from the
-    cloud's lowest to highest point."""
+    cloud's lowest to highest point.
+
+    A round footprint (:data:`ROUND_FOOTPRINT`) has no meaningful rectangle: its box is square, centred on the
+    footprint, with its first axis towards ``toward`` (3,) [m] where given (the first P: its radial sides start
+    there), and ``round`` set."""
     from scipy.spatial import ConvexHull
 
     xy = cloud[:, :2]
-    hull = xy[ConvexHull(xy).vertices]
+    footprint = ConvexHull(xy)
+    hull = xy[footprint.vertices]
     edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
     best = None
     for angle in np.unique(np.round(np.arctan2(edges[:, 1], edges[:, 0]) % (np.pi / 2), 9)):
@@ -562,8 +594,18 @@ def _upright_box(cloud: np.ndarray) -> _Box:
     _, u, v, lo, hi = best
     mid = (lo + hi) / 2
     z_lo, z_hi = float(cloud[:, 2].min()), float(cloud[:, 2].max())
+    middle = mid[0] * u + mid[1] * v
+    reach = float(np.linalg.norm(hull - middle, axis=1).max())
+    if footprint.volume >= ROUND_FOOTPRINT * np.pi * reach**2:  # ConvexHull.volume is the area in 2-D
+        bearing = np.asarray(toward, dtype=float)[:2] - middle if toward is not None else np.array([1.0, 0.0])
+        u = bearing / np.linalg.norm(bearing) if np.linalg.norm(bearing) > 1e-9 else np.array([1.0, 0.0])
+        v = np.array([-u[1], u[0]])
+        radius = float(np.max(hi - lo) / 2)
+        axes = np.column_stack([[*u, 0.0], [*v, 0.0], [0.0, 0.0, 1.0]])
+        centre = np.array([*middle, (z_lo + z_hi) / 2])
+        return _Box(centre, axes, np.array([radius, radius, (z_hi - z_lo) / 2]), round=True)
     axes = np.column_stack([[*u, 0.0], [*v, 0.0], [0.0, 0.0, 1.0]])
-    centre = np.array([*(mid[0] * u + mid[1] * v), (z_lo + z_hi) / 2])
+    centre = np.array([*middle, (z_lo + z_hi) / 2])
     return _Box(centre, axes, np.array([*((hi - lo) / 2), (z_hi - z_lo) / 2]))
 
 
@@ -572,6 +614,13 @@ def _faces_near(box: _Box, point: np.ndarray) -> list[tuple[tuple[int, int], np.
     face whose normalised coordinate is largest, then of the next one when it reaches
     :data:`EDGE_FRACTION` of it. The bottom (on the table) is never one of them."""
     local = box.axes.T @ (point - box.centre) / box.half
+    if box.round:  # the top where P is over it, else the radial side nearest P's bearing (and the top)
+        lateral = float(np.hypot(local[0], local[1]))
+        step = round(np.degrees(np.arctan2(local[1], local[0])) / RADIAL_STEP_DEG)
+        side = _radial_face(box, step % round(360.0 / RADIAL_STEP_DEG))
+        if local[2] > lateral:
+            return [_top_face(box), side] if lateral >= EDGE_FRACTION * local[2] else [_top_face(box)]
+        return [side, _top_face(box)] if local[2] >= EDGE_FRACTION * lateral else [side]
     order = [k for k in np.argsort(-np.abs(local)) if not (k == 2 and local[k] < 0)]
     faces = []
     for rank, axis in enumerate(order[:2]):

@@ -240,7 +240,9 @@ FIXTURE_TYPES: dict[str, type] = {"nail": NailFixture, "bowl": BowlFixture, "let
 @dataclass(frozen=True, kw_only=True)
 class BuildSpec:
     """Knobs of the build loop: two magnets engage within ``capture_distance`` [m] when their axes are
-    anti-parallel within ``capture_angle_deg`` [deg]; at most ``max_attempts`` constructions are tried."""
+    anti-parallel within ``capture_angle_deg`` [deg]; at most ``max_attempts`` attempts are made (one per
+    construction with known attachments; with unknown ones, where each construction is tried at several
+    places, :data:`toolmacgyver.build.UNKNOWN_ATTEMPTS_FACTOR` times as many)."""
 
     capture_distance: float = 0.015
     capture_angle_deg: float = 30.0

@@ -307,12 +307,13 @@ class ToolConstructionEnv(ManipulationEnv):
         return not any(event.kind == "broke" for event in self.magnets.events)
 
     def _check_success(self) -> bool:
+        """The fixture's check (nail driven, beans carried, lettuce lifted) with the tool in one piece: no magnet
+        joint broke since the reset, even one that snapped back (magnets still touching re-engage at once); a
+        strike also needs a joint engaged, so that the nail was driven by a built tool."""
         data = self.sim.data._data
-        if self.scenario.task == "strike":
-            return (
-                self.fixture.success(data) and self.tool_intact() and bool(self.magnets.engaged_mask().any())
-            )
-        return self.fixture.success(data)
+        if not (self.fixture.success(data) and self.tool_intact()):
+            return False
+        return self.scenario.task != "strike" or bool(self.magnets.engaged_mask().any())
 
     def reward(self, action=None) -> float:
         """Sparse: 1 when the task's success check holds."""
