@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -25,6 +26,8 @@ CENTROID_TOL = 0.03
 BOX_TOL = 2e-3
 #: A round part's side bearings [deg]: the footprint's sampled hull moves its centre a little.
 RADIAL_TOL_DEG = 3.0
+#: A part put back by a reset lies this close [m] to where it lay in the parked scene (it settles on the table).
+RESET_TOL = 0.005
 
 
 @pytest.mark.parametrize(
@@ -154,6 +157,54 @@ def test_known_attachments_are_the_magnets_in_the_world(parked_hammer):
             assert np.linalg.norm(entry.axis) == pytest.approx(1.0)
 
 
+def test_a_known_target_is_read_after_the_reset_not_where_the_last_attempt_left_it(parked_hammer):
+    """The magnet to attach to is chosen by index and found in the scene once it is put back: the attempt
+    before may have carried the part off (a spoon's scoop ends lifted out of the bowl)."""
+    from toolmacgyver.build import _AttachPoint, _reset_scene
+
+    env = parked_hammer
+    model, data = env.sim.model._model, env.sim.data._data
+    target = _AttachPoint("D", 0, None, "target")
+    site = model.site(env.parts["D"].magnet_sites[0]).id
+    initial = data.site_xpos[site].copy()
+    adr = env._free_qpos(env.parts["D"])
+    data.qpos[adr : adr + 3] += [0.0, 0.1, 0.2]  # the last attempt left D up in the air
+    mujoco.mj_forward(model, data)
+    assert np.linalg.norm(target.in_world(env).point - initial) > 0.1
+    _reset_scene(env, 0)
+    placed = target.in_world(env)
+    np.testing.assert_allclose(placed.point, initial, atol=RESET_TOL)  # the parked scene had settled a little
+    assert placed.axis @ data.site_xmat[site].reshape(3, 3)[:, 2] == pytest.approx(1.0)
+
+
+def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
+    parked_hammer, tmp_path, monkeypatch
+):
+    """Unknown attachments: every place of a construction starts with the same pick, so a failed pick ends
+    the construction; a failed attach tries the next place."""
+    import toolmacgyver.build as build
+
+    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index):
+        handle = construction.parts[0]
+        reason = "pick: grasp failed: too wide" if handle == "B" else "attach: timeout: no magnets engaged"
+        return build.Attempt(index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason)
+
+    monkeypatch.setattr(build, "_attempt", fake_attempt)
+    report = run_build(
+        "hammer",
+        BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path),
+        env=parked_hammer,
+    )
+    per_construction = {}
+    for a in report.attempts:
+        per_construction.setdefault((a.rank, a.construction), []).append(a)
+    assert any(c[0] == "B" for _, c in per_construction) and any(c[0] != "B" for _, c in per_construction)
+    for (_, construction), tried in per_construction.items():
+        if construction[0] == "B":
+            assert len(tried) == 1
+    assert any(len(tried) > 1 for (_, c), tried in per_construction.items() if c[0] != "B")
+
+
 @pytest.mark.slow
 def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
     attempts_seen = []
@@ -173,10 +224,11 @@ def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_hammer_reproduces_the_paper_with_the_panda(tmp_path):
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_the_hammer_reproduces_the_paper(tmp_path, robot):
     """Paper, section VI, known attachments: B+C ranks first and breaks on the blow; B+D, ranked second,
     drives the nail. Every attempt is really built and tested; nothing in the scene says which will fail."""
-    report = run_build("hammer", BuildOptions(robot="Panda", seed=0, out_dir=tmp_path))
+    report = run_build("hammer", BuildOptions(robot=robot, seed=0, out_dir=tmp_path))
     tried = [(a.construction, a.success) for a in report.attempts]
     assert tried == [(("B", "C"), False), (("B", "D"), True)], [
         (a.construction, a.reason) for a in report.attempts
@@ -188,9 +240,10 @@ def test_the_hammer_reproduces_the_paper_with_the_panda(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_spatula_reproduces_the_paper_with_the_panda(tmp_path):
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_the_spatula_reproduces_the_paper(tmp_path, robot):
     """Paper, section VI: B+D is tried first (both of D's magnets) and its like poles refuse; C+D works."""
-    report = run_build("spatula", BuildOptions(robot="Panda", seed=0, out_dir=tmp_path))
+    report = run_build("spatula", BuildOptions(robot=robot, seed=0, out_dir=tmp_path))
     constructions = [a.construction for a in report.attempts]
     assert constructions[0] == ("B", "D") and constructions[-1] == ("C", "D"), constructions
     assert report.success and report.constructions_tried == 2

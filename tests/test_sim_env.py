@@ -65,6 +65,23 @@ def test_each_environment_makes_resets_and_steps(name, robot):
         env.close()
 
 
+def test_the_sawyer_wrist_turns_freely_in_still_air():
+    """No fluid forces: robosuite's air acting on the Rethink finger tips' placeholder inertia (a 2.4 m
+    equivalent box) held the Sawyer's last joint back with its whole 9 N m at 1 rad/s."""
+    env = _make("ToolConstructionSpatula", robot="Sawyer", seed=0)
+    try:
+        env.reset()
+        model, data = env.sim.model._model, env.sim.data._data
+        assert model.opt.density == 0 and model.opt.viscosity == 0
+        wrist = env.robots[0]._ref_joint_vel_indexes[-1]
+        data.qvel[wrist] = 1.0
+        mujoco.mj_forward(model, data)
+        assert np.abs(data.qfrc_fluid).max() == 0.0
+        assert abs(data.qfrc_passive[wrist]) <= model.dof_damping[wrist] * 1.0 + 1e-9
+    finally:
+        env.close()
+
+
 def test_seeded_resets_are_identical():
     a, b = _make("ToolConstructionHammer", seed=11), _make("ToolConstructionHammer", seed=11)
     try:

@@ -6,7 +6,8 @@ construction by construction in rank order, it puts the scene back to its initia
 tool with the arm (pick the handle, bring its magnet to the action part lying on the table until they
 engage) and tests it on the task with the tool still in hand. It stops at the first success or after
 ``max_attempts``. With unknown attachments each construction is tried at its candidate attachment points P,
-one attempt each, as the paper does.
+one attempt each, as the paper does; a construction whose grasp part cannot be picked up is left after
+its first attempt (the pick is the same whatever the place).
 
 Every attempt is one JSON line in ``<out>/attempts.jsonl``, written and flushed as it ends, so an interrupted
 run keeps every finished attempt; ``summary.json`` follows at the end.
@@ -259,8 +260,8 @@ def run_build(
                     log.flush()
                     if on_attempt is not None:
                         on_attempt(attempt)
-                    if attempt.success:
-                        break
+                    if attempt.success or attempt.reason.startswith("pick:"):
+                        break  # a pick does not depend on the place: the other places would fail the same way
                 if attempts and attempts[-1].success:
                     break
         lap("build_and_test")
@@ -402,6 +403,8 @@ def _attempt(
     attempt.seconds["reset"] = round(time.perf_counter() - started, 3)
     held = held.in_body_frame(env)  # the part's pose now: the scene's initial one
     attempt.attachment = {"held_part": handle, "target_part": head, **held.describe(), **target.describe()}
+    target = target.in_world(env)  # read after the reset: the last attempt may have moved the part
+    attempt.attachment.update(target.describe())
 
     def stage(name: str, result) -> bool:
         details = dict(result.details)
@@ -460,6 +463,17 @@ class _AttachPoint:
         axis = None if self.axis is None else rotation.T @ self.axis
         return _AttachPoint(self.part, rotation.T @ (np.asarray(self.point) - position), axis, self.role)
 
+    def in_world(self, env) -> _AttachPoint:
+        """A magnet index (known attachments) as its world point and outward axis in the scene now; a world
+        point (unknown attachments) as it is."""
+        if not isinstance(self.point, int | np.integer):
+            return self
+        data = env.sim.data._data
+        site = env.sim.model._model.site(env.parts[self.part].magnet_sites[int(self.point)]).id
+        return _AttachPoint(
+            self.part, data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy(), self.role
+        )
+
     def describe(self) -> dict[str, Any]:
         if isinstance(self.point, int | np.integer):
             return {f"{self.role}_magnet": int(self.point)}
@@ -484,16 +498,12 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
     if attachments == "known":
         joint = construction.plans[0].joints[0]  # components (0, 1): the handle and the action part
         held_part, target_part = construction.parts[0], construction.parts[1]
-        k = joint.attachments[1]
-        site = env.sim.model._model.site(env.parts[target_part].magnet_sites[k]).id
-        data = env.sim.data._data
-        target = _AttachPoint(
-            target_part,
-            data.site_xpos[site].copy(),
-            data.site_xmat[site].reshape(3, 3)[:, 2].copy(),
-            "target",
-        )
-        return [(_AttachPoint(held_part, int(joint.attachments[0]), None, "held"), target)]
+        return [
+            (
+                _AttachPoint(held_part, int(joint.attachments[0]), None, "held"),
+                _AttachPoint(target_part, int(joint.attachments[1]), None, "target"),
+            )
+        ]
     places, tried = [], set()
     parts = construction.parts[:2]
     first = [np.asarray(construction.plans[0].joints[0].points_part[side]) for side in (0, 1)]

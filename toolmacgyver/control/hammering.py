@@ -28,6 +28,8 @@ STRIKE_JOINT_SPEED = 8.0
 MOVE_SPEED_UP = 0.3
 #: After the blow the hammer rests on the nail for this long [s] before it is lifted off.
 STRIKE_HOLD = 0.25
+#: After the press, the command eases back to the hand over this long [s] (see :func:`_ease_off`).
+EASE_OFF_TIME = 0.3
 #: The swing's joint path is traced with the IK in steps of SWING_TRACE_STEP [m] along the line from above the
 #: nail to the bottom of the blow; a step that moves a joint more than SWING_JUMP [rad] is a change of arm
 #: posture (a 7-joint arm holds one hand pose in a family of postures, and the family followed from one end
@@ -216,7 +218,7 @@ def strike(
             controller.max_joint_speed = STRIKE_JOINT_SPEED
             impact_speeds.append(_blow(env, arm, ready, bottom, speed, head_body, swing))
             controller.max_joint_speed = saved_speed
-            controller.hold_current()
+            _ease_off(env, arm, bottom, swing)
             if env._check_success() or not intact(env, handle_part):
                 break
             lift = waypoints(arm.commanded_pose, ready, period=controller.period, speed=MOVE_SPEED_UP)
@@ -341,6 +343,17 @@ def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int
         if impact == 0.0 and env.fixture.measure(data)["nail_depth"] > depth + 1e-4:
             impact = before
     return impact
+
+
+def _ease_off(env, arm: Arm, bottom: Pose, swing: _Swing) -> None:
+    """End the press after a blow gradually: the command moves from ``bottom`` (below the nail's head) back
+    to where the hand is over :data:`EASE_OFF_TIME`, then holds there. Letting go of the press in one step
+    springs the bent magnet joint back: 10 N, breaking a joint the blow itself loaded with 6 N (measured)."""
+    count = max(1, int(np.ceil(EASE_OFF_TIME / arm.controller.period)))
+    for pose in bottom.interpolate(arm.site_pose, np.arange(1, count + 1) / count):
+        arm.controller.seed(swing.at(pose))
+        arm.step(pose, CLOSE)
+    arm.controller.hold_current()
 
 
 def _nail_top(env) -> np.ndarray:
