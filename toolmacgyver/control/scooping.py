@@ -18,7 +18,7 @@ from .pose import Pose, wxyz_from_rotation
 SCOOP_PITCH_DEG = 35.0
 SCOOP_BACK_MARGIN = 0.008
 SCOOP_PAST = 0.01
-SCOOP_CLEARANCE = 0.014
+SCOOP_CLEARANCE = 0.016  # 14 mm ploughed deeper: 8.0-8.2 N on the 8 N joint in still air (measured), 16: 2 N
 SCOOP_SPEED = 0.04
 SCOOP_LIFT = 0.12
 SCOOP_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
