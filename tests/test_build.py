@@ -252,10 +252,11 @@ def test_the_spatula_reproduces_the_paper(tmp_path, robot):
 
 
 @pytest.mark.slow
-def test_the_spoon_reproduces_the_paper_with_the_panda(tmp_path):
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_the_spoon_reproduces_the_paper(tmp_path, robot):
     """Paper, section VI: C, the closer-shaped scoop, has no magnets and is ruled out (e_att = inf); B+D,
     ranked first, carries beans out of the bowl at the first attempt."""
-    report = run_build("spoon", BuildOptions(robot="Panda", seed=0, out_dir=tmp_path))
+    report = run_build("spoon", BuildOptions(robot=robot, seed=0, out_dir=tmp_path))
     assert [(a.construction, a.success) for a in report.attempts] == [(("B", "D"), True)], [
         (a.construction, a.reason) for a in report.attempts
     ]

@@ -14,13 +14,17 @@ from .pose import Pose, wxyz_from_rotation
 #: facing the beans), its back SCOOP_BACK_MARGIN [m] inside the bowl's near wall and its lowest point
 #: SCOOP_CLEARANCE [m] above the floor; it drags along the floor through the heap in the bowl's middle until
 #: its centre is SCOOP_PAST [m] beyond the bowl's centre, levels there (the beans that rode in are trapped)
-#: and lifts SCOOP_LIFT [m], all at SCOOP_SPEED [m/s].
+#: in LEVEL_STEPS equal turns, rising LEVEL_RISE [m] on the way, and lifts SCOOP_LIFT [m], all at SCOOP_SPEED
+#: [m/s]. Levelling in one straight move swung the rim down through the heap: 8 N on the 8 N joint of a
+#: Sawyer's spoon, which broke (measured); in four rising turns, 6 N.
 SCOOP_PITCH_DEG = 35.0
 SCOOP_BACK_MARGIN = 0.008
 SCOOP_PAST = 0.01
 SCOOP_CLEARANCE = 0.016  # 14 mm ploughed deeper: 8.0-8.2 N on the 8 N joint in still air (measured), 16: 2 N
 SCOOP_SPEED = 0.04
 SCOOP_LIFT = 0.12
+LEVEL_STEPS = 4
+LEVEL_RISE = 0.01
 SCOOP_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
 #: Vertices within this distance [m] of a support plane count as lying on it (a scoop's rim).
 RIM_TOL = 0.001
@@ -44,10 +48,10 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     handle rises out of the bowl. It enters with its back just inside the near wall and its lowest point
     :data:`SCOOP_CLEARANCE` above the floor (about one bean above it: skimming the heap's upper layers, which
     flow into the scoop, instead of ploughing the bottom layer, which wedges beans under the rim and loads
-    the magnets), drags until its centre is :data:`SCOOP_PAST` beyond the bowl's centre, levels off there and
-    lifts :data:`SCOOP_LIFT`. ``ok`` is the
-    environment's success check (at least ``success_beans`` carried above the rim); ``details``:
-    ``beans_carried``, ``beans_above_rim``, ``peak_loads`` [N], ``heading_deg``.
+    the magnets), drags until its centre is :data:`SCOOP_PAST` beyond the bowl's centre, levels off there in
+    :data:`LEVEL_STEPS` rising turns and lifts :data:`SCOOP_LIFT`. ``ok`` is the environment's success check
+    (at least ``success_beans`` carried above the rim, the tool in one piece); ``details``: ``beans_carried``,
+    ``beans_above_rim``, ``peak_loads`` [N], ``heading_deg``.
     """
     arm = arm if arm is not None else Arm(env)
     record = arm.record()
@@ -100,7 +104,10 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
             placed(SCOOP_PITCH_DEG, start, 0.08)[0],
             dip,
             placed(SCOOP_PITCH_DEG, SCOOP_PAST, 0.0)[0],
-            placed(0.0, SCOOP_PAST, 0.0)[0],
+            *(
+                placed(SCOOP_PITCH_DEG * (1.0 - f), SCOOP_PAST, LEVEL_RISE * f)[0]
+                for f in np.linspace(0.0, 1.0, LEVEL_STEPS + 1)[1:]
+            ),
             placed(0.0, SCOOP_PAST, SCOOP_LIFT)[0],
         ]
         if all(arm.reach(p).converged for p in poses):
@@ -108,13 +115,13 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
             break
     if plan is None:
         return record.result(False, "unreachable: no heading puts the spoon into the bowl")
-    heading_deg, (above, dip, dragged, levelled, lifted_pose) = plan
+    heading_deg, (above, dip, dragged, *levelling, lifted_pose) = plan
     peaks = PeakLoads(env)
     stages = (
         ("above", above, None),
         ("dip", dip, SCOOP_SPEED),
         ("drag", dragged, SCOOP_SPEED),
-        ("level", levelled, SCOOP_SPEED),
+        *(("level", pose, SCOOP_SPEED) for pose in levelling),
         ("lift", lifted_pose, SCOOP_SPEED),
     )
     for name, pose, speed in stages:
