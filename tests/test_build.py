@@ -267,10 +267,13 @@ def test_the_spoon_reproduces_the_paper(tmp_path, robot):
 
 
 @pytest.mark.slow
-def test_unknown_attachments_find_a_working_spatula_within_four_constructions(tmp_path):
+@pytest.mark.parametrize(
+    ("scenario", "robot"), [("spatula", "Panda"), ("hammer", "Sawyer"), ("spoon", "Panda")]
+)
+def test_unknown_attachments_find_a_working_tool_within_four_constructions(tmp_path, scenario, robot):
     """Paper, section V.B / VI: without the magnets' places the robot tries the candidate points P of each
     construction in turn; a working tool turns up within the first 4 constructions."""
-    report = run_build("spatula", BuildOptions(attachments="unknown", seed=0, out_dir=tmp_path))
+    report = run_build(scenario, BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path))
     assert report.success and report.constructions_tried <= 4
     assert len(report.attempts) > report.constructions_tried  # several places per construction
     lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
