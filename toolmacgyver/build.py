@@ -537,12 +537,12 @@ def _all_faces(box: _Box) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]
     its radial directions (:func:`_radial_face`)."""
     if box.round:
         sides = [_radial_face(box, k) for k in range(round(360.0 / RADIAL_STEP_DEG))]
-        return [*sides, _top_face(box)]
-    faces = []
-    for axis, sign in ((0, 1), (0, -1), (1, 1), (1, -1), (2, 1)):
-        normal = sign * box.axes[:, axis]
-        faces.append(((axis, sign), box.centre + normal * box.half[axis], normal))
-    return faces
+    else:
+        sides = [
+            ((axis, sign), box.centre + sign * box.axes[:, axis] * box.half[axis], sign * box.axes[:, axis])
+            for axis, sign in ((0, 1), (0, -1), (1, 1), (1, -1))
+        ]
+    return [*sides, _top_face(box)]
 
 
 def _top_face(box: _Box) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
@@ -551,7 +551,7 @@ def _top_face(box: _Box) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
 
 def _radial_face(box: _Box, k: int) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
     """The ``k``-th side of a round box: outward along the box's first axis turned by k RADIAL_STEP_DEG about
-    the vertical, on the circle through the footprint's corners-free extent (its half width)."""
+    the vertical, at the footprint's radius (the box's half width)."""
     angle = np.radians(k * RADIAL_STEP_DEG)
     u, v = box.axes[:, 0], box.axes[:, 1]
     normal = np.cos(angle) * u + np.sin(angle) * v
@@ -605,18 +605,17 @@ def _upright_box(cloud: np.ndarray, toward: np.ndarray | None = None) -> _Box:
     mid = (lo + hi) / 2
     z_lo, z_hi = float(cloud[:, 2].min()), float(cloud[:, 2].max())
     middle = mid[0] * u + mid[1] * v
+    footprint_half = (hi - lo) / 2
     reach = float(np.linalg.norm(hull - middle, axis=1).max())
-    if footprint.volume >= ROUND_FOOTPRINT * np.pi * reach**2:  # ConvexHull.volume is the area in 2-D
-        bearing = np.asarray(toward, dtype=float)[:2] - middle if toward is not None else np.array([1.0, 0.0])
+    is_round = footprint.volume >= ROUND_FOOTPRINT * np.pi * reach**2  # ConvexHull.volume: the area in 2-D
+    if is_round:
+        bearing = np.asarray(toward, dtype=float)[:2] - middle if toward is not None else np.zeros(2)
         u = bearing / np.linalg.norm(bearing) if np.linalg.norm(bearing) > 1e-9 else np.array([1.0, 0.0])
         v = np.array([-u[1], u[0]])
-        radius = float(np.max(hi - lo) / 2)
-        axes = np.column_stack([[*u, 0.0], [*v, 0.0], [0.0, 0.0, 1.0]])
-        centre = np.array([*middle, (z_lo + z_hi) / 2])
-        return _Box(centre, axes, np.array([radius, radius, (z_hi - z_lo) / 2]), round=True)
+        footprint_half = np.full(2, footprint_half.max())
     axes = np.column_stack([[*u, 0.0], [*v, 0.0], [0.0, 0.0, 1.0]])
     centre = np.array([*middle, (z_lo + z_hi) / 2])
-    return _Box(centre, axes, np.array([*((hi - lo) / 2), (z_hi - z_lo) / 2]))
+    return _Box(centre, axes, np.array([*footprint_half, (z_hi - z_lo) / 2]), round=is_round)
 
 
 def _faces_near(box: _Box, point: np.ndarray) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]]:
