@@ -180,8 +180,9 @@ class ToolConstructionEnv(ManipulationEnv):
         # placeholder inertia (0.01 kg m^2 on 10 g: a 2.4 m box), so air held the Sawyer's wrist back with
         # ~9 N m at 1 rad/s, its actuator's whole range: its carries stalled 11-14 deg short and its strikes
         # were slowed. Air drag on these parts and beans at under 1 m/s is negligible.
-        self.model.root.find("option").set("density", "0")
-        self.model.root.find("option").set("viscosity", "0")
+        option = self.model.root.find("option")
+        option.set("density", "0")
+        option.set("viscosity", "0")
         gripper = self._gripper_model()
         self.grasp_assist = GraspAssist(
             gripper_body=gripper.root_body,
