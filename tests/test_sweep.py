@@ -1,0 +1,334 @@
+"""Sweeps: case parsing, outcome reading and rates (fast), and real builds on the local pool and on Ray
+(slow): the same outcome per case on both, and a killed worker costs only its own build."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from toolmacgyver.cli import main
+from toolmacgyver.errors import EnvironmentProblem, InputError
+from toolmacgyver.sweep import (
+    SweepCase,
+    expand,
+    failure_category,
+    outcome_signature,
+    paper_outcome,
+    parse_choices,
+    parse_seeds,
+    read_runs,
+    run_sweep,
+    summarise,
+)
+from toolmacgyver.sweep.run import BuildTimeout, _time_limit, run_case
+
+#: The slow tests' builds: one attempt each keeps a build near 10 s.
+QUICK = dict(scenario="hammer", robot="Panda", attachments="known", max_attempts=1)
+#: How long the kill test waits for a worker to start its build [s] (robosuite's import comes first).
+START_WAIT = 120.0
+
+
+# -- cases -------------------------------------------------------------------------------------------------
+
+
+def test_seeds_parse_ranges_and_lists_sorted_without_repeats():
+    assert parse_seeds("0-3") == [0, 1, 2, 3]
+    assert parse_seeds("5, 0-2,2,7-7") == [0, 1, 2, 5, 7]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("-1", "not a seed or a range"),
+        ("a-b", "not a seed or a range"),
+        ("5-2", "runs backwards"),
+        ("", "not a seed"),
+        ("0-100000", "more than"),
+    ],
+)
+def test_bad_seeds_are_refused_with_what_is_valid(text, message):
+    with pytest.raises(InputError, match=message):
+        parse_seeds(text)
+
+
+def test_choices_are_case_insensitive_and_refuse_unknown_values():
+    assert parse_choices("panda,SAWYER,Panda", "--robots", ("Panda", "Sawyer")) == ["Panda", "Sawyer"]
+    with pytest.raises(InputError, match="--robots: 'IIWA' is not one of Panda, Sawyer"):
+        parse_choices("Panda,IIWA", "--robots", ("Panda", "Sawyer"))
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("robot", "UR5e", "robot"),
+        ("attachments", "maybe", "attachments"),
+        ("seed", -1, "seed"),
+        ("seed", 1.5, "seed"),
+        ("max_attempts", 0, "max_attempts"),
+    ],
+)
+def test_a_case_refuses_bad_fields(field, value, message):
+    with pytest.raises(InputError, match=message):
+        SweepCase(**{**QUICK, "seed": 0, field: value})
+
+
+def test_expand_gives_every_combination_once_with_distinct_keys():
+    cases = expand(["hammer", "spoon"], ["Panda", "Sawyer"], ["known", "unknown"], [0, 1, 2])
+    assert len(cases) == 2 * 2 * 2 * 3
+    assert len({c.key for c in cases}) == len(cases)
+    with pytest.raises(InputError, match="at least one scenario"):
+        expand([], ["Panda"], ["known"], [0])
+
+
+# -- reading outcomes --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("reason", "category"),
+    [
+        ("strike: broke: a magnet joint of the tool let go at 13.5 N", "broke"),
+        ("attach: refused: like poles of parts B and D repel", "refused"),
+        ("attach: unreachable: no grasp-preserving pose puts part B's attachment point", "unreachable"),
+        ("scoop: missed: 1 beans carried of 3", "missed"),
+        ("pick: grasp failed: part A slipped", "grasp failed"),
+        ("attach: timeout: no magnets of B and D engaged", "timeout"),
+        ("something new", "other"),
+    ],
+)
+def test_failure_categories_come_from_the_reason(reason, category):
+    assert failure_category(reason) == category
+
+
+def _attempt(construction, success, category="ok", ratio=None):
+    loads = {} if ratio is None else {"B0-C0": {"load": 10 * ratio, "rating": 10.0, "ratio": ratio}}
+    return {"construction": construction, "success": success, "category": category, "peak_loads": loads}
+
+
+def _run(scenario, attempts, *, attachments="known", seed=0, robot="Panda", status="done"):
+    record = {
+        "key": f"{scenario}/{robot}/{attachments}/seed{seed}",
+        "scenario": scenario,
+        "robot": robot,
+        "attachments": attachments,
+        "seed": seed,
+        "status": status,
+    }
+    if status != "done":
+        return {**record, "error": "worker process 1 died (signal SIGKILL) during the build"}
+    first = next((i + 1 for i, a in enumerate(attempts) if a["success"]), None)
+    record.update(
+        scenario_name=scenario,
+        success=first is not None,
+        first_success=first,
+        n_attempts=len(attempts),
+        constructions_tried=len({a["construction"] for a in attempts}),
+        attempts=attempts,
+        wall_seconds=10.0,
+    )
+    record["paper_outcome"] = paper_outcome(record)
+    return record
+
+
+def test_the_paper_outcomes_of_section_vi():
+    broke, works = _attempt("B+C", False, "broke", 1.4), _attempt("B+D", True, ratio=0.5)
+    assert paper_outcome(_run("hammer", [broke, works]))
+    assert not paper_outcome(_run("hammer", [works]))  # B+D first: a tool, not the paper's order
+    assert not paper_outcome(_run("hammer", [_attempt("B+C", False, "missed"), works]))
+    refused, lifts = _attempt("B+D", False, "refused"), _attempt("C+D", True)
+    assert paper_outcome(_run("spatula", [refused, lifts]))
+    assert paper_outcome(_run("spatula", [refused, refused, lifts]))  # both of D's north-facing magnets
+    assert not paper_outcome(_run("spatula", [refused, refused, refused, lifts]))
+    assert not paper_outcome(_run("spatula", [_attempt("B+D", False, "unreachable"), refused, lifts]))
+    assert paper_outcome(_run("spoon", [_attempt("B+D", True)]))
+    assert not paper_outcome(_run("spoon", [_attempt("B+D", False, "missed"), _attempt("B+D", True)]))
+    tries = [_attempt(f"{h}+D", False, "timeout") for h in "ABC"] + [_attempt("C+B", True)]
+    assert paper_outcome(_run("spoon", tries, attachments="unknown"))
+    assert not paper_outcome(
+        _run("spoon", [_attempt("E+D", False, "timeout"), *tries], attachments="unknown")
+    )
+    assert paper_outcome(_run("my_task", [works])) is None  # the paper states nothing for it
+    assert paper_outcome(_run("hammer", [], status="error")) is None
+
+
+def test_summary_counts_rates_failures_margins_and_errors_apart():
+    broke, works = _attempt("B+C", False, "broke", 1.4), _attempt("B+D", True, ratio=0.6)
+    records = [
+        _run("hammer", [broke, works], seed=0),
+        _run("hammer", [_attempt("B+C", False, "broke", 1.1), works], seed=1),
+        _run("hammer", [works], seed=2),
+        _run("hammer", [broke, _attempt("B+D", False, "broke", 1.9)], seed=3),
+        _run("hammer", [], seed=4, status="error"),
+        _run("spoon", [_attempt("B+D", True, ratio=0.2)], seed=0),
+    ]
+    hammer, spoon = summarise(records)
+    assert (hammer["runs"], hammer["errors"]) == (4, 1)
+    assert hammer["success_rate"] == pytest.approx(3 / 4)
+    assert hammer["paper_outcome_rate"] == pytest.approx(2 / 4)
+    assert hammer["failures"] == {"broke": 4, "error": 1}
+    assert hammer["broke_load_ratio_min"] == pytest.approx(1.1)
+    assert hammer["held_load_ratio_max"] == pytest.approx(0.6)
+    assert hammer["attempts_median"] == 2
+    assert (spoon["runs"], spoon["success_rate"], spoon["paper_outcome_rate"]) == (1, 1.0, 1.0)
+
+
+def test_outcome_signature_ignores_time_and_place_only():
+    a = _run("hammer", [_attempt("B+D", True)])
+    b = {**a, "wall_seconds": 99.0, "host": "elsewhere", "pid": 7}
+    assert outcome_signature(a) == outcome_signature(b)
+    assert outcome_signature(a) != outcome_signature({**a, "n_attempts": 2})
+
+
+# -- the sweep folder --------------------------------------------------------------------------------------
+
+
+def test_runs_file_keeps_the_latest_record_per_build_and_skips_a_cut_line(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    first = _run("hammer", [], status="error")
+    again = _run("hammer", [_attempt("B+D", True)])
+    path.write_text(json.dumps(first) + "\n" + json.dumps(again) + "\n" + '{"key": "hammer/Pa')
+    assert read_runs(path) == {again["key"]: again}
+
+
+def test_a_finished_sweep_is_not_run_again(tmp_path):
+    cases = [SweepCase(**QUICK, seed=s) for s in (0, 1)]
+    records = [{**_run("hammer", [_attempt("B+D", True)], seed=c.seed), "key": c.key} for c in cases]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    result = run_sweep(cases, tmp_path, workers=1)
+    assert (result.ran, result.skipped) == (0, 2)
+    assert json.loads(result.summary_path.read_text())["rows"][0]["success_rate"] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"workers": -1}, "--workers"), ({"timeout": 0}, "--timeout")],
+)
+def test_sweep_options_are_checked(tmp_path, kwargs, message):
+    with pytest.raises(InputError, match=message):
+        run_sweep([SweepCase(**QUICK, seed=0)], tmp_path, **kwargs)
+
+
+def test_sweep_refuses_no_builds_twice_the_same_build_and_a_file_as_folder(tmp_path):
+    case = SweepCase(**QUICK, seed=0)
+    with pytest.raises(InputError, match="no builds"):
+        run_sweep([], tmp_path)
+    with pytest.raises(InputError, match="same build twice"):
+        run_sweep([case, case], tmp_path)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(InputError, match="is a file"):
+        run_sweep([case], tmp_path / "file")
+
+
+def test_a_build_that_raises_is_an_error_record_not_a_crash(tmp_path):
+    record = run_case(SweepCase(**{**QUICK, "scenario": str(tmp_path / "gone.toml")}, seed=0), tmp_path)
+    assert record["status"] == "error"
+    assert "gone.toml" in record["error"]
+    assert "traceback" in record
+
+
+def test_a_build_past_its_time_limit_is_stopped():
+    with pytest.raises(BuildTimeout), _time_limit(0.05):
+        time.sleep(2.0)
+
+
+# -- the command -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--seeds", "3-1"], "runs backwards"),
+        (["--robots", "Jaco"], "'Jaco' is not one of"),
+        (["--attachments", "sometimes"], "is not one of known, unknown"),
+        (["--workers", "0"], "--workers"),
+        (["--max-attempts", "0"], "--max-attempts"),
+        (["--timeout", "-5"], "--timeout"),
+    ],
+)
+def test_sweep_command_bad_options_are_one_line(tmp_path, capsys, extra, message):
+    assert main(["sweep", "hammer", "--out", str(tmp_path), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_sweep_command_names_an_unknown_scenario(tmp_path, capsys):
+    assert main(["sweep", "anvil", "--out", str(tmp_path)]) == 2
+    assert "no scenario 'anvil'" in capsys.readouterr().err
+
+
+def test_ray_missing_is_one_line_saying_how_to_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
+    from toolmacgyver.sweep.ray_backend import import_ray
+
+    with pytest.raises(EnvironmentProblem, match=r"pip install"):
+        import_ray()
+    assert main(["sweep", "hammer", "--seeds", "0", "--ray", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "toolmacgyver[ray]" in err and len(err.splitlines()) == 1
+
+
+def test_sweep_command_prints_the_table_of_a_finished_sweep(tmp_path, capsys):
+    case = SweepCase(**{**QUICK, "max_attempts": None}, seed=0)
+    record = {
+        **_run("hammer", [_attempt("B+C", False, "broke", 1.3), _attempt("B+D", True)]),
+        "key": case.key,
+    }
+    (tmp_path / "runs.jsonl").write_text(json.dumps(record) + "\n")
+    assert main(["sweep", "hammer", "--seeds", "0", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| hammer | Panda | known | 1 | 100% | 100% (B+C broke, then B+D: 2 attempts)" in out
+
+
+# -- real builds -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_ray_and_the_process_pool_give_the_same_outcome_per_build(tmp_path):
+    pytest.importorskip("ray")
+    cases = [SweepCase(**QUICK, seed=s) for s in (0, 1)]
+    pool = run_sweep(cases, tmp_path / "pool", workers=2)
+    ray = run_sweep(cases, tmp_path / "ray", workers=2, ray=True)
+    assert [r["status"] for r in pool.records] == ["done", "done"]
+    assert [outcome_signature(r) for r in pool.records] == [outcome_signature(r) for r in ray.records]
+    # the two seeds differ (seed 0: B+C first, its joint breaks; seed 1: B+D first), so the check has teeth
+    assert pool.records[0]["attempts"] != pool.records[1]["attempts"]
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_only_its_build_and_a_rerun_completes_it(tmp_path):
+    cases = [SweepCase(**QUICK, seed=s) for s in (0, 1, 2)]
+    victim = cases[0].key
+    killed: list[int] = []
+
+    def kill_the_worker_that_starts(key: str) -> None:
+        deadline = time.monotonic() + START_WAIT
+        while time.monotonic() < deadline and not killed:
+            for log in (tmp_path / "workers").glob("worker-*.log"):
+                for line in log.read_text().splitlines():
+                    if line.endswith(f": start {key}"):
+                        pid = int(line.split()[1].rstrip(":"))
+                        os.kill(pid, signal.SIGKILL)
+                        killed.append(pid)
+                        return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_the_worker_that_starts, args=(victim,))
+    killer.start()
+    first = run_sweep(cases, tmp_path, workers=2)
+    killer.join()
+    assert killed, "no worker started the victim's build"
+    by_key = {r["key"]: r for r in first.records}
+    assert by_key[victim]["status"] == "error"
+    assert "SIGKILL" in by_key[victim]["error"]
+    assert [by_key[c.key]["status"] for c in cases[1:]] == ["done", "done"]
+    second = run_sweep(cases, tmp_path, workers=2)
+    assert (second.ran, second.skipped) == (1, 2)
+    assert [r["status"] for r in second.records] == ["done"] * 3
+    lines = Path(second.runs_path).read_text().splitlines()
+    assert len(lines) == 4  # three builds and the one error line, each written once

@@ -1,0 +1,139 @@
+"""``toolmacgyver sweep``: many builds over scenarios, robots, attachment modes and seeds; success rates."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from datetime import datetime
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "sweep",
+        help="run many builds (scenarios x robots x attachments x seeds) in parallel and report success rates",
+        description="One build per (scenario, robot, attachments, seed), on a local pool of worker processes "
+        "or as Ray tasks. Each finished build is one JSON line in <out>/runs.jsonl, written as it ends; "
+        "re-running with the same --out skips the finished ones (and retries those that crashed). The rates "
+        "per (scenario, robot, attachments) go to <out>/summary.json and a table.",
+    )
+    parser.add_argument(
+        "scenarios", nargs="+", metavar="SCENARIO", help="hammer, spoon, spatula or .toml paths"
+    )
+    parser.add_argument("--robots", default="Panda", help="comma-separated: Panda,Sawyer (default: Panda)")
+    parser.add_argument(
+        "--attachments", default="known", help="comma-separated: known,unknown (default: known)"
+    )
+    parser.add_argument(
+        "--seeds", default="0-19", help="seeds and ranges, e.g. 0-19 or 0,3,5-7 (default: 0-19)"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes, or a local Ray's CPUs (default: the cores)",
+    )
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run the builds as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
+        "(ray://head:10001, head:6379 or auto); needs pip install '.[ray]'",
+    )
+    parser.add_argument(
+        "--max-attempts", type=int, default=None, metavar="K", help="each build's attempt budget"
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=1800.0,
+        metavar="S",
+        help="per-build time limit in seconds (default 1800)",
+    )
+    parser.add_argument("--record", action="store_true", help="write a rerun recording of every build")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="sweep folder (default: logs/sweep-<time>); reuse it to resume"
+    )
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON instead of a table")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import InputError
+    from ..scenario import load_scenario
+    from ..sweep import ATTACHMENTS, ROBOTS, expand, format_table, parse_choices, parse_seeds, run_sweep
+    from ..sweep.sweep import prepare_out
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    if args.max_attempts is not None and args.max_attempts < 1:
+        raise InputError(f"--max-attempts must be at least 1, got {args.max_attempts}")
+    if not args.timeout > 0:
+        raise InputError(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
+    for scenario in dict.fromkeys(args.scenarios):
+        load_scenario(scenario)  # a bad spec is one error now, not one per build
+    cases = expand(
+        list(dict.fromkeys(args.scenarios)),
+        parse_choices(args.robots, "--robots", ROBOTS),
+        parse_choices(args.attachments, "--attachments", ATTACHMENTS),
+        parse_seeds(args.seeds),
+        max_attempts=args.max_attempts,
+        record=args.record,
+    )
+    if args.ray is not None:
+        from ..sweep.ray_backend import import_ray
+
+        import_ray()  # say how to install it before anything runs
+    out = prepare_out(args.out or Path("logs") / f"sweep-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    backend = (
+        "Ray" + (f" at {args.ray}" if args.ray else " (local)") if args.ray is not None else "local pool"
+    )
+    print(
+        f"sweep: {len(cases)} builds on {backend}, results in {out}/runs.jsonl", file=sys.stderr, flush=True
+    )
+
+    def progress(p) -> None:
+        r = p.record
+        if r["status"] == "done":
+            outcome = (
+                f"{'works' if r['success'] else 'no tool'} after {r['n_attempts']} attempt(s)"
+                + {True: ", paper's outcome", False: ", not the paper's outcome", None: ""}[
+                    r["paper_outcome"]
+                ]
+            )
+        else:
+            outcome = f"ERROR {r['error']}"
+        eta = "" if p.eta_seconds is None else f", ETA {_clock(p.eta_seconds)}"
+        wall = f" [{r['wall_seconds']:.0f} s]" if r.get("wall_seconds") else ""
+        print(
+            f"[{p.done}/{p.total}] {r['key']}: {outcome}{wall}  ({p.rate_per_minute:.1f} builds/min{eta})",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    result = run_sweep(
+        cases,
+        out,
+        workers=args.workers,
+        ray=args.ray is not None,
+        ray_address=args.ray or None,
+        timeout=args.timeout,
+        on_progress=progress,
+    )
+    if result.skipped:
+        print(f"sweep: {result.skipped} build(s) already in {result.runs_path}, skipped", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"rows": result.rows, "runs": str(result.runs_path)}, indent=2))
+    else:
+        print(format_table(result.rows))
+        print(f"runs: {result.runs_path}\nsummary: {result.summary_path}")
+    errors = sum(r["status"] != "done" for r in result.records)
+    return 1 if errors else 0
+
+
+def _clock(seconds: float) -> str:
+    seconds = round(seconds)
+    return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"

@@ -1,0 +1,137 @@
+"""What a sweep runs: one build per (scenario, robot, attachments, seed), parsed from the command line."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from ..errors import InputError
+
+ROBOTS: tuple[str, ...] = ("Panda", "Sawyer")
+ATTACHMENTS: tuple[str, ...] = ("known", "unknown")
+#: More seeds than this in one sweep is almost certainly a typo (``0-100000``).
+MAX_SEEDS = 100_000
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepCase:
+    """One build of a sweep.
+
+    Parameters
+    ----------
+    scenario : str
+        A scenario name in ``tasks/`` or a spec path (it must exist on the host that runs the build).
+    robot : {"Panda", "Sawyer"}
+    attachments : {"known", "unknown"}
+    seed : int
+        >= 0; seeds the placements, the segmentation and the fits: the same case gives the same build.
+    max_attempts : int or None
+        The build's attempt budget; the scenario's default when None.
+    record : bool
+        Write a rerun recording of the build (not part of the case's identity).
+    """
+
+    scenario: str
+    robot: str
+    attachments: str
+    seed: int
+    max_attempts: int | None = None
+    record: bool = False
+
+    def __post_init__(self) -> None:
+        if self.robot not in ROBOTS:
+            raise InputError(f"robot {self.robot!r} is not one of {', '.join(ROBOTS)}")
+        if self.attachments not in ATTACHMENTS:
+            raise InputError(f"attachments {self.attachments!r} is not one of {', '.join(ATTACHMENTS)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.max_attempts is not None and (
+            isinstance(self.max_attempts, bool)
+            or not isinstance(self.max_attempts, int)
+            or self.max_attempts < 1
+        ):
+            raise InputError(f"max_attempts must be a positive integer, got {self.max_attempts!r}")
+
+    @property
+    def key(self) -> str:
+        """The case's identity in ``runs.jsonl``: a finished run with this key is not run again."""
+        budget = "" if self.max_attempts is None else f"/max{self.max_attempts}"
+        return f"{self.scenario}/{self.robot}/{self.attachments}/seed{self.seed}{budget}"
+
+    @property
+    def group(self) -> tuple[str, str, str]:
+        """The summary row this case counts in."""
+        return (self.scenario, self.robot, self.attachments)
+
+    @property
+    def folder_name(self) -> str:
+        """A file-system-safe name for the case's own output folder."""
+        return re.sub(r"[^A-Za-z0-9_.-]+", "_", self.key)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SweepCase:
+        return cls(**data)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from ``"0-19"``, ``"3"`` or ``"0-4,10,12-13"``: sorted, without repeats.
+
+    Raises
+    ------
+    InputError
+        For anything else, a negative seed, a descending range, or more than :data:`MAX_SEEDS` seeds.
+    """
+    seeds: set[int] = set()
+    for item in str(text).split(","):
+        item = item.strip()
+        match = re.fullmatch(r"(\d+)(?:\s*-\s*(\d+))?", item)
+        if match is None:
+            raise InputError(
+                f"--seeds: {item!r} is not a seed or a range; give non-negative integers such as 0-19 or 0,3,5-7"
+            )
+        first = int(match.group(1))
+        last = int(match.group(2)) if match.group(2) is not None else first
+        if last < first:
+            raise InputError(f"--seeds: range {item!r} runs backwards; write it as {last}-{first}")
+        if last - first + 1 + len(seeds) > MAX_SEEDS:
+            raise InputError(f"--seeds: {text!r} names more than {MAX_SEEDS} seeds")
+        seeds.update(range(first, last + 1))
+    return sorted(seeds)
+
+
+def parse_choices(text: str, option: str, allowed: tuple[str, ...]) -> list[str]:
+    """A comma-separated list of ``allowed`` values, in the order given, without repeats (case-insensitive)."""
+    by_lower = {a.lower(): a for a in allowed}
+    chosen: list[str] = []
+    for item in str(text).split(","):
+        value = by_lower.get(item.strip().lower())
+        if value is None:
+            raise InputError(f"{option}: {item.strip()!r} is not one of {', '.join(allowed)}")
+        if value not in chosen:
+            chosen.append(value)
+    return chosen
+
+
+def expand(
+    scenarios: list[str],
+    robots: list[str],
+    attachments: list[str],
+    seeds: list[int],
+    *,
+    max_attempts: int | None = None,
+    record: bool = False,
+) -> list[SweepCase]:
+    """Every (scenario, robot, attachments, seed), grouped so that each summary row's runs are adjacent."""
+    if not scenarios:
+        raise InputError("a sweep needs at least one scenario (hammer, spoon, spatula or a .toml path)")
+    return [
+        SweepCase(scenario=s, robot=r, attachments=a, seed=seed, max_attempts=max_attempts, record=record)
+        for s in scenarios
+        for a in attachments
+        for r in robots
+        for seed in seeds
+    ]

@@ -1,0 +1,163 @@
+"""The local backend: a pool of worker processes on this machine, one build at a time each.
+
+Each pool slot is a thread that owns one worker process (:mod:`toolmacgyver.sweep._worker`), hands it a
+case, and waits for its record. A worker that dies (killed, out of memory, a crash in C) costs only the
+build it was running: the slot records an error for that case, starts a new worker and goes on. A worker
+kept across builds pays robosuite's import once, not per build.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+from .cases import SweepCase
+from .run import error_record
+
+#: Seconds past the build's own time limit after which a silent worker is killed (a hang in C code does not
+#: see the build's alarm).
+KILL_GRACE = 60.0
+
+
+class LocalPool:
+    """Run cases on ``workers`` local processes.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes, >= 1.
+    out_dir : Path
+        The sweep folder; worker logs go to ``out_dir/workers/worker-<slot>.log``.
+    timeout : float or None
+        Per-build time limit [s].
+    """
+
+    def __init__(self, workers: int, out_dir: Path, *, timeout: float | None = None) -> None:
+        self.workers = int(workers)
+        self.out_dir = Path(out_dir)
+        self.timeout = timeout
+        self._procs: dict[int, subprocess.Popen] = {}
+        self._lock = threading.Lock()
+        self._stopping = threading.Event()
+
+    def run(self, cases: Iterable[SweepCase], on_record: Callable[[dict[str, Any]], None]) -> None:
+        """Run every case; ``on_record(record)`` is called for each as it ends, from one thread at a time."""
+        jobs: queue.Queue[SweepCase] = queue.Queue()
+        for case in cases:
+            jobs.put(case)
+        (self.out_dir / "workers").mkdir(parents=True, exist_ok=True)
+        report_lock = threading.Lock()
+
+        def report(record: dict[str, Any]) -> None:
+            with report_lock:
+                on_record(record)
+
+        threads = [
+            threading.Thread(target=self._serve, args=(slot, jobs, report), daemon=True, name=f"sweep-{slot}")
+            for slot in range(min(self.workers, jobs.qsize()))
+        ]
+        try:
+            for thread in threads:
+                thread.start()
+            for thread in threads:
+                while thread.is_alive():
+                    thread.join(timeout=0.5)  # short waits, so Ctrl-C is seen at once
+        finally:
+            self._stopping.set()
+            self.close()
+
+    def close(self) -> None:
+        """End every worker (their builds in flight are not recorded: a re-run does them)."""
+        with self._lock:
+            procs, self._procs = list(self._procs.values()), {}
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            for stream in (proc.stdin, proc.stdout):
+                if stream is not None:
+                    stream.close()
+
+    def worker_pids(self) -> list[int]:
+        """Process ids of the live workers."""
+        with self._lock:
+            return [p.pid for p in self._procs.values() if p.poll() is None]
+
+    # -- one slot ------------------------------------------------------------------------------------------
+
+    def _serve(self, slot: int, jobs: queue.Queue, report: Callable[[dict[str, Any]], None]) -> None:
+        while not self._stopping.is_set():
+            try:
+                case = jobs.get_nowait()
+            except queue.Empty:
+                return
+            record = self._run_one(slot, case)
+            if record is not None and not self._stopping.is_set():
+                report(record)
+
+    def _run_one(self, slot: int, case: SweepCase) -> dict[str, Any] | None:
+        proc = self._worker(slot)
+        job = {"case": case.to_dict(), "out": str(self.out_dir), "timeout": self.timeout}
+        watchdog = None
+        if self.timeout is not None:
+            watchdog = threading.Timer(self.timeout + KILL_GRACE, proc.kill)
+            watchdog.daemon = True
+            watchdog.start()
+        try:
+            proc.stdin.write(json.dumps(job) + "\n")
+            proc.stdin.flush()
+            line = proc.stdout.readline()
+        except (BrokenPipeError, OSError, ValueError):
+            line = ""
+        finally:
+            if watchdog is not None:
+                watchdog.cancel()
+        if line:
+            return json.loads(line)
+        if self._stopping.is_set():
+            return None
+        status = proc.wait()
+        with self._lock:
+            self._procs.pop(slot, None)
+        return error_record(
+            case, f"worker process {proc.pid} died ({_describe_exit(status)}) during the build"
+        )
+
+    def _worker(self, slot: int) -> subprocess.Popen:
+        with self._lock:
+            proc = self._procs.get(slot)
+            if proc is not None and proc.poll() is None:
+                return proc
+            log = (self.out_dir / "workers" / f"worker-{slot}.log").open("a")
+            env = dict(os.environ)
+            env.setdefault("OPENBLAS_NUM_THREADS", "1")  # one build per core: threaded BLAS only contends
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "toolmacgyver.sweep._worker"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=log,
+                text=True,
+                bufsize=1,
+                env=env,
+                start_new_session=True,  # a terminal's Ctrl-C reaches the sweep, which ends the workers
+            )
+            log.close()
+            self._procs[slot] = proc
+            return proc
+
+
+def _describe_exit(status: int) -> str:
+    if status < 0:
+        try:
+            return f"signal {signal.Signals(-status).name}"
+        except ValueError:
+            return f"signal {-status}"
+    return f"exit status {status}"

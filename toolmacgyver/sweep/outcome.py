@@ -1,0 +1,118 @@
+"""Reading a finished build: why each attempt failed, and whether the build had the paper's outcome.
+
+An attempt's reason reads ``"<stage>: <category>: <details>"`` (``"strike: broke: a magnet joint of the tool
+let go at 13.5 N"``); the category is what a sweep counts. The paper's outcomes are those its section VI
+states for the three scenarios it ran.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+#: The categories a motion's reason starts with (see :mod:`toolmacgyver.control.motions`), most specific
+#: first; ``"error"`` is a build that crashed or a worker that died, ``"other"`` anything unrecognised.
+CATEGORIES: tuple[str, ...] = (
+    "broke",
+    "refused",
+    "unreachable",
+    "grasp failed",
+    "blocked",
+    "timeout",
+    "missed",
+)
+
+
+def failure_category(reason: str) -> str:
+    """The category of a failed attempt's ``reason`` (``"broke"``, ``"refused"``, ...; ``"other"`` if none)."""
+    for part in str(reason).split(": "):
+        token = part.strip().lower()
+        if token in CATEGORIES:
+            return token
+    return "other"
+
+
+def failure_stage(reason: str) -> str:
+    """The stage an attempt failed in: the text before the first colon (``"pick"``, ``"attach"``, ...)."""
+    head, _, rest = str(reason).partition(": ")
+    return head.strip() if rest else ""
+
+
+@dataclass(frozen=True)
+class PaperOutcome:
+    """What the paper reports for one (scenario, attachments), and a test of a run's attempts against it."""
+
+    text: str
+    holds: Callable[[Sequence[dict[str, Any]], dict[str, Any]], bool]
+
+
+def _hammer_known(attempts, run) -> bool:
+    # B+C's magnet-only joint breaks on impact, then B+D (D's hook bears the blow) drives the nail.
+    return (
+        len(attempts) == 2
+        and attempts[0]["construction"] == "B+C"
+        and attempts[0]["category"] == "broke"
+        and attempts[1]["construction"] == "B+D"
+        and attempts[1]["success"]
+    )
+
+
+def _spoon_known(attempts, run) -> bool:
+    return len(attempts) == 1 and attempts[0]["success"]
+
+
+def _spatula_known(attempts, run) -> bool:
+    # B+D's like poles refuse (once, or for each of D's two north-facing magnets), then C+D lifts the leaf.
+    *before, last = attempts or [None]
+    return (
+        last is not None
+        and last["success"]
+        and last["construction"] == "C+D"
+        and 1 <= len(before) <= 2
+        and all(a["construction"] == "B+D" and a["category"] == "refused" for a in before)
+    )
+
+
+def _within_first_four(attempts, run) -> bool:
+    return bool(run["success"]) and run["constructions_tried"] <= 4
+
+
+PAPER_OUTCOMES: dict[tuple[str, str], PaperOutcome] = {
+    ("hammer", "known"): PaperOutcome("B+C broke, then B+D: 2 attempts", _hammer_known),
+    ("spoon", "known"): PaperOutcome("the first construction works: 1 attempt", _spoon_known),
+    ("spatula", "known"): PaperOutcome(
+        "B+D refused (like poles), then C+D: 2 (or 3) attempts", _spatula_known
+    ),
+    **{
+        (name, "unknown"): PaperOutcome("a working tool within the first 4 constructions", _within_first_four)
+        for name in ("hammer", "spoon", "spatula")
+    },
+}
+
+
+def paper_outcome(run: dict[str, Any]) -> bool | None:
+    """Whether a finished run (a ``runs.jsonl`` record) had the paper's outcome; None where the paper states
+    none (a user's own scenario) or the run did not finish."""
+    if run.get("status") != "done":
+        return None
+    expected = PAPER_OUTCOMES.get((run.get("scenario_name", run["scenario"]), run["attachments"]))
+    return None if expected is None else bool(expected.holds(run["attempts"], run))
+
+
+#: Fields of a run record that depend on the machine or the moment, not on the build.
+_CIRCUMSTANTIAL = frozenset({"seconds", "wall_seconds", "phases", "host", "pid", "finished_at", "folder"})
+
+
+def outcome_signature(run: dict[str, Any]) -> dict[str, Any]:
+    """A run record without its timings, host and paths: what must be identical for the same case wherever
+    it ran (builds are deterministic per seed)."""
+
+    def strip(value):
+        if isinstance(value, dict):
+            return {k: strip(v) for k, v in value.items() if k not in _CIRCUMSTANTIAL}
+        if isinstance(value, list):
+            return [strip(v) for v in value]
+        return value
+
+    return strip(run)
