@@ -184,12 +184,13 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
     the construction; a failed attach tries the next place."""
     import toolmacgyver.build as build
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index):
+    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, grasp=None):
         handle = construction.parts[0]
         reason = "pick: grasp failed: too wide" if handle == "B" else "attach: timeout: no magnets engaged"
         return build.Attempt(index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason)
 
     monkeypatch.setattr(build, "_attempt", fake_attempt)
+    monkeypatch.setattr(build, "_plan_attempt", lambda *args: (None, None))  # every place is buildable
     report = run_build(
         "hammer",
         BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path),
@@ -203,6 +204,57 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
         if construction[0] == "B":
             assert len(tried) == 1
     assert any(len(tried) > 1 for (_, c), tried in per_construction.items() if c[0] != "B")
+
+
+def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
+    parked_hammer, tmp_path, monkeypatch
+):
+    """A place the arm cannot reach from any grasp is a planning result: nothing moves, it is logged with
+    ``physical: false`` and the budget counts only the attempts really built; a part that cannot be held
+    ends its construction's places."""
+    import toolmacgyver.build as build
+
+    built = []
+
+    def fake_plan(env, options, construction, held, target, rank, plan_index, index):
+        handle = construction.parts[0]
+        if handle in "BC" and plan_index == 0:
+            return None, None  # the first place of B's and C's constructions is within reach
+        reason = (
+            "plan: grasp failed: too wide" if handle == "A" else "plan: unreachable: from none of 9 grasps"
+        )
+        return None, build.Attempt(
+            index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason, physical=False
+        )
+
+    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, grasp=None):
+        built.append((tuple(construction.parts), plan_index))
+        return build.Attempt(
+            index,
+            tuple(construction.parts),
+            rank,
+            plan_index,
+            0.0,
+            {},
+            False,
+            "attach: timeout: no engagement",
+        )
+
+    monkeypatch.setattr(build, "_plan_attempt", fake_plan)
+    monkeypatch.setattr(build, "_attempt", fake_attempt)
+    report = run_build(
+        "hammer", BuildOptions(attachments="unknown", max_attempts=8, out_dir=tmp_path), env=parked_hammer
+    )
+    # 6 constructions have B or C as handle: one physical attempt each, and the budget of 8 is not spent on
+    # the places that were planned out, so every construction is looked at
+    assert len(report.attempts) == 6 == len(built)
+    assert sorted(built) == sorted((c, 0) for c in {c for c, _ in built}) and len({c for c, _ in built}) == 6
+    assert report.planning and all(not p.physical and p.reason.startswith("plan: ") for p in report.planning)
+    held_by_a = [p for p in report.planning if p.construction[0] == "A"]
+    assert len({p.construction for p in held_by_a}) == len(held_by_a)  # one refusal per construction
+    lines = [json.loads(line) for line in (tmp_path / "attempts.jsonl").read_text().splitlines()]
+    assert [line["physical"] for line in lines].count(False) == len(report.planning)
+    assert len(lines) == len(report.attempts) + len(report.planning)
 
 
 @pytest.mark.slow
@@ -277,5 +329,6 @@ def test_unknown_attachments_find_a_working_tool_within_four_constructions(tmp_p
     assert report.success and report.constructions_tried <= 4
     assert len(report.attempts) > report.constructions_tried  # several places per construction
     lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
-    assert len(lines) == len(report.attempts)
+    assert len(lines) == len(report.attempts) + len(report.planning)  # planned-out places are logged too
+    assert sum(not json.loads(line)["physical"] for line in lines) == len(report.planning)
     assert all("held_point" in json.loads(line)["attachment"] for line in lines)

@@ -183,3 +183,65 @@ def test_two_builds_from_one_seed_are_identical():
         finally:
             env.close()
     np.testing.assert_allclose(finals[0], finals[1], atol=1e-9)
+
+
+def _attach_plan_from(env, arm, handle, grasp_pose, target):
+    """The attachment pose :func:`attach` would plan holding ``handle`` as grasped at ``grasp_pose``."""
+    from toolmacgyver.control._common import _part_pose
+    from toolmacgyver.control.attaching import STANDOFF, _plan_attach_pose, held_attachment
+
+    point, axis = held_attachment(env, handle, 0)
+    site_from_part = grasp_pose.inverse().compose(_part_pose(env, handle))
+    return _plan_attach_pose(env, arm, handle, site_from_part, point, axis, *target, STANDOFF)
+
+
+def test_the_handle_is_taken_where_the_attachment_can_be_reached():
+    """Spatula, Panda, seed 0: holding C at its middle, no pose puts C's magnet at D's first magnet; the
+    planner takes C elsewhere along its length, from where every grasp it offers reaches, and moves nothing."""
+    from toolmacgyver.control import plan_grasp, plan_pick_for_attach
+
+    env = make_env("ToolConstructionSpatula", "Panda", seed=0)
+    try:
+        env.reset()
+        arm, target = Arm(env), _magnet(env, "D", 0)
+        qpos = env.sim.data._data.qpos.copy()
+        middle = next(
+            pose
+            for pose, approach in plan_grasp(env, "C", current=arm.site_pose).options
+            if arm.reach(approach).converged and arm.reach(pose).converged
+        )
+        assert _attach_plan_from(env, arm, "C", middle, target) is None  # the old way: out of reach
+        plan = plan_pick_for_attach(env, "C", 0, *target, arm=arm)
+        assert plan.ok, plan.reason
+        assert all(_attach_plan_from(env, arm, "C", pose, target) is not None for pose, _ in plan.options)
+        np.testing.assert_array_equal(env.sim.data._data.qpos, qpos)  # planning only
+        assert plan_pick_for_attach(
+            env, "C", 0, target[0] + [2.0, 0, 0], target[1], arm=arm
+        ).reason.startswith("unreachable: from none of")
+    finally:
+        env.close()
+
+
+def test_a_part_that_cannot_be_held_is_a_planning_result(hammer):
+    from toolmacgyver.control import plan_pick_for_attach
+
+    hammer.reset()
+    plan = plan_pick_for_attach(hammer, "A", 0, *_magnet(hammer, "D", 0))
+    assert not plan.ok and plan.reason.startswith("grasp failed: part A is 8.0 cm wide"), plan.reason
+
+
+@pytest.mark.slow
+def test_the_planned_grasp_makes_the_attachment_that_the_middle_grasp_could_not():
+    from toolmacgyver.control import plan_pick_for_attach
+
+    env = make_env("ToolConstructionSpatula", "Panda", seed=0)
+    try:
+        env.reset()
+        arm, (point, axis) = Arm(env), _magnet(env, "D", 0)
+        plan = plan_pick_for_attach(env, "C", 0, point, axis, arm=arm)
+        picked = pick(env, "C", grasp=plan, arm=arm)
+        assert picked.ok, picked.reason
+        joined = attach(env, "C", 0, "D", point, axis, arm=arm)
+        assert joined.ok and _engaged(env, "C", "D"), joined.reason
+    finally:
+        env.close()

@@ -9,6 +9,7 @@ from toolmacgyver.superquadric import (
     canonical,
     compare,
     compare_matrix,
+    proportion_scales,
     relative_chamfer,
 )
 from toolmacgyver.superquadric._rotation import matrix_from_euler_zyx
@@ -135,3 +136,26 @@ def test_compare_matrix_equals_pairwise_comparison():
             d = compare(r, p)
             assert np.isclose(shape[i, j], d.shape_error) and np.isclose(scale[i, j], d.scale_error)
     assert shape[1, 2] == 0.0 and scale[1, 2] == 0.0
+
+
+PROPORTION_RTOL = 0.05
+"""Relative difference of the proportion scales of a shape and its 45-degree near-equivalent form: the
+factor c(e2) c(2 - e2) of the forward and backward maps is 1 at e2 = 0 and 1 and at most 1.03 between."""
+
+
+@pytest.mark.parametrize("e2", [0.1, 0.4, 0.8])
+def test_a_prism_and_its_45_degree_diamond_have_the_same_proportions(e2):
+    square = make_sq(scales=(0.02, 0.021, 0.05), exponents=(0.1, e2), taper=(0.0, 0.0))
+    form = _forms(square)[-1]  # the same prism turned 45 degrees about its axis: e2' = 2 - e2 > 1
+    diamond = Superquadric(form.scales, form.exponents, form.rotation, square.translation, form.taper)
+    assert diamond.exponents[1] > 1.0
+    assert relative_chamfer(square, diamond, n=5000, rng=0) < NEAR_EQUIVALENT_CD  # the same shape ...
+    expected = np.sort(canonical(square).scales)
+    # ... so the same proportions, although its raw scales are up to sqrt 2 larger across
+    np.testing.assert_allclose(np.sort(proportion_scales(diamond)), expected, rtol=PROPORTION_RTOL)
+    np.testing.assert_allclose(proportion_scales(square), canonical(square).scales, rtol=EXACT_TOL)
+
+
+def test_proportions_of_an_oblong_section_are_its_own_scales():
+    oblong = make_sq(scales=(0.01, 0.04, 0.05), exponents=(0.3, 1.6), taper=(0.0, 0.0))  # a1/a2 < 0.6
+    np.testing.assert_allclose(proportion_scales(oblong), canonical(oblong).scales, rtol=EXACT_TOL)

@@ -90,7 +90,12 @@ class BuildOptions:
 
 @dataclass
 class Attempt:
-    """One construction really built and tested: what was tried, what happened, why, how long it took."""
+    """One construction really built and tested: what was tried, what happened, why, how long it took.
+
+    ``physical`` is False for a construction the planner found it could not build from where the parts lie
+    (no grasp, or no grasp from which the attachment is within reach): nothing moved, and it does not count
+    against the attempt budget (``reason`` starts with ``"plan: "``).
+    """
 
     index: int
     construction: tuple[str, ...]
@@ -104,6 +109,7 @@ class Attempt:
     events: list[dict[str, Any]] = field(default_factory=list)
     peak_loads: dict[str, float] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
+    physical: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         record = asdict(self)
@@ -126,6 +132,7 @@ class BuildReport:
     log_path: Path
     summary_path: Path
     seconds: dict[str, float]
+    planning: list[Attempt] = field(default_factory=list)
 
     @property
     def success(self) -> bool:
@@ -154,6 +161,10 @@ class BuildReport:
                     }
                     for a in self.attempts
                 ],
+                "planning_failures": [
+                    {"construction": list(p.construction), "rank": p.rank, "plan": p.plan, "reason": p.reason}
+                    for p in self.planning
+                ],
                 "constructions_tried": self.constructions_tried,
                 "configurations": int(self.ranking.n_configurations) if self.ranking is not None else None,
                 "ranking": [
@@ -177,6 +188,7 @@ def run_build(
     on_attempt: Callable[[Attempt], None] | None = None,
     on_perception: Callable[[Any, Any], None] | None = None,
     on_attempt_start: Callable[[int, Any], None] | None = None,
+    on_planning: Callable[[Attempt], None] | None = None,
     env=None,
 ) -> BuildReport:
     """Perceive, rank, then build and test constructions in rank order until one succeeds.
@@ -192,13 +204,13 @@ def run_build(
         Called with the ranking once it is known, and with each attempt as it ends (after it is logged).
     on_attempt_start : callable, optional
         Called as ``on_attempt_start(index, construction)`` before an attempt resets the scene.
+    on_planning : callable, optional
+        Called with each construction (place) the planner found it cannot build from where the parts lie
+        (an :class:`Attempt` with ``physical=False``; it does not count against the budget).
     env : ToolConstructionEnv, optional
         An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
     """
-    from . import planner
-    from .control import Arm
     from .scenario import Scenario, load_scenario
-    from .sim.perception import perceive
 
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     timings: dict[str, float] = {}
@@ -216,25 +228,14 @@ def run_build(
     owns_env = env is None
     env = env if env is not None else make_build_env(spec, options)
     try:
-        _reset_scene(env, options.seed)
-        arm = Arm(env)
-        _park(env, arm)
+        initial_scene(env, options.seed)
         lap("setup")
         rng = np.random.default_rng(options.seed)
-        seen = perceive(env, rng=rng)
-        if not seen.ok:
-            missing = f"did not find part(s) {', '.join(seen.missing)}; " if seen.missing else ""
-            raise InputError(
-                f"perception {missing}found {len(seen.segmentation.parts)} clusters "
-                f"({seen.segmentation.status}); named {sorted(seen.clouds)} of parts {sorted(env.parts)}: "
-                "check the camera and the part placements"
-            )
+        seen = look(env, rng=rng)
         lap("perceive")
         if on_perception is not None:
             on_perception(env, seen)
-        reference = reference_components(spec, rng=rng)
-        attachments = known_attachments(env) if options.attachments == "known" else None
-        ranking = planner.rank(reference, seen.clouds, attachments=attachments, rng=rng)
+        ranking = rank_seen(spec, env, seen, options.attachments, rng=rng)
         lap("rank")
         if on_ranking is not None:
             on_ranking(ranking)
@@ -242,6 +243,7 @@ def run_build(
             UNKNOWN_ATTEMPTS_FACTOR if options.attachments == "unknown" else 1
         )
         attempts: list[Attempt] = []
+        planning: list[Attempt] = []
         with log_path.open("a") as log:
             for rank_index, construction in enumerate(ranking):
                 if not math.isfinite(construction.e_const) or len(attempts) >= limit:
@@ -250,14 +252,35 @@ def run_build(
                 for plan_index, (held, target) in enumerate(places):
                     if len(attempts) >= limit:
                         break
+                    grasp, refusal = _plan_attempt(
+                        env, options, construction, held, target, rank_index, plan_index, len(attempts)
+                    )
+                    if refusal is not None:
+                        planning.append(refusal)
+                        log.write(json.dumps(refusal.to_dict()) + "\n")
+                        log.flush()
+                        if on_planning is not None:
+                            on_planning(refusal)
+                        if refusal.reason.startswith("plan: grasp failed"):
+                            break  # the part cannot be held: no place of this construction can be built
+                        continue
                     if on_attempt_start is not None:
                         on_attempt_start(len(attempts), construction)
                     attempt = _attempt(
-                        env, spec, options, construction, held, target, rank_index, plan_index, len(attempts)
+                        env,
+                        spec,
+                        options,
+                        construction,
+                        held,
+                        target,
+                        rank_index,
+                        plan_index,
+                        len(attempts),
+                        grasp=grasp,
                     )
-                    attempts.append(attempt)
                     log.write(json.dumps(attempt.to_dict()) + "\n")
                     log.flush()
+                    attempts.append(attempt)
                     if on_attempt is not None:
                         on_attempt(attempt)
                     if attempt.success or attempt.reason.startswith("pick:"):
@@ -277,12 +300,52 @@ def run_build(
             log_path,
             summary_path,
             timings,
+            planning,
         )
         summary_path.write_text(json.dumps(report.summary(), indent=2))
         return report
     finally:
         if owns_env:
             env.close()
+
+
+def initial_scene(env, seed: int) -> None:
+    """Put the scene in its initial state for ``seed`` and park the arm out of the cameras' view."""
+    from .control import Arm
+
+    _reset_scene(env, seed)
+    _park(env, Arm(env))
+
+
+def look(env, *, rng: np.random.Generator):
+    """The parts as the scenario's cameras see them now (:func:`toolmacgyver.sim.perception.perceive`).
+
+    Raises
+    ------
+    InputError
+        When a part is not found or the clusters cannot be named, with what was found.
+    """
+    from .sim.perception import perceive
+
+    seen = perceive(env, rng=rng)
+    if not seen.ok:
+        missing = f"did not find part(s) {', '.join(seen.missing)}; " if seen.missing else ""
+        raise InputError(
+            f"perception {missing}found {len(seen.segmentation.parts)} clusters "
+            f"({seen.segmentation.status}); named {sorted(seen.clouds)} of parts {sorted(env.parts)}: "
+            "check the camera and the part placements"
+        )
+    return seen
+
+
+def rank_seen(spec, env, seen, attachments: AttachmentMode, *, rng: np.random.Generator):
+    """Rank every construction of the perceived parts against the reference tool (Algorithms 1 and 2);
+    with known attachments the magnets are read from ``env`` (see :func:`known_attachments`)."""
+    from . import planner
+
+    reference = reference_components(spec, rng=rng)
+    told = known_attachments(env) if attachments == "known" else None
+    return planner.rank(reference, seen.clouds, attachments=told, rng=rng)
 
 
 def make_build_env(spec, options: BuildOptions):
@@ -375,9 +438,12 @@ def _attempt(
     rank: int,
     plan_index: int,
     index: int,
+    *,
+    grasp=None,
 ) -> Attempt:
     """Reset the scene, build ``construction`` joining ``held`` (on the grasp part) to ``target`` (on the
-    action part) and test it.
+    action part) and test it. ``grasp``: the pick's grasps (from :func:`_plan_attempt`; the pick plans its
+    own when None).
 
     The robot picks the grasp part (the handle, r1) at its middle, brings its attachment point to the action
     part lying on the table until the magnets engage, and tests the tool without letting go: a handle hanging
@@ -427,7 +493,7 @@ def _attempt(
         return result.ok
 
     clock = time.perf_counter()
-    built = stage("pick", pick(env, handle, arm=arm)) and stage(
+    built = stage("pick", pick(env, handle, grasp=grasp, arm=arm)) and stage(
         "attach",
         attach(env, handle, held.point, head, target.point, target.axis, held_axis=held.axis, arm=arm),
     )
@@ -440,6 +506,50 @@ def _attempt(
             attempt.reason = "ok"
     attempt.seconds["total"] = round(time.perf_counter() - started, 3)
     return attempt
+
+
+def _plan_attempt(
+    env,
+    options,
+    construction,
+    held: _AttachPoint,
+    target: _AttachPoint,
+    rank: int,
+    plan_index: int,
+    index: int,
+):
+    """Plan an attempt on the scene's initial state without moving: ``(grasp, None)`` with the grasps of the
+    handle from which the attachment is within reach (:func:`toolmacgyver.control.plan_pick_for_attach`),
+    or ``(None, refusal)``, a non-physical :class:`Attempt` saying why it cannot be built from here."""
+    from .control import Arm, plan_pick_for_attach
+
+    started = time.perf_counter()
+    _reset_scene(env, options.seed)
+    held, target = held.in_body_frame(env), target.in_world(env)
+    handle = construction.parts[0]
+    grasp = plan_pick_for_attach(
+        env, handle, held.point, target.point, target.axis, held_axis=held.axis, arm=Arm(env)
+    )
+    if grasp.ok:
+        return grasp, None
+    refusal = Attempt(
+        index=index,
+        construction=tuple(construction.parts),
+        rank=rank,
+        plan=plan_index,
+        e_const=construction.e_const,
+        attachment={
+            "held_part": handle,
+            "target_part": construction.parts[1],
+            **held.describe(),
+            **target.describe(),
+        },
+        success=False,
+        reason=f"plan: {grasp.reason}",
+        seconds={"plan": round(time.perf_counter() - started, 3)},
+        physical=False,
+    )
+    return None, refusal
 
 
 @dataclass(frozen=True)

@@ -105,6 +105,14 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
+    def show_planning(refusal) -> None:
+        print(
+            f"planned: {'+'.join(refusal.construction)} (rank {refusal.rank + 1}, place {refusal.plan + 1}) "
+            f"not built, {refusal.reason.removeprefix('plan: ')}",
+            file=sys.stderr if quiet else sys.stdout,
+            flush=True,
+        )
+
     if args.no_record and (args.spawn or args.video or args.record):
         raise InputError("--no-record cannot be combined with --record, --spawn or --video")
     recorder = None
@@ -125,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
             on_attempt_start=hooks.get("on_attempt_start"),
             on_ranking=_both(show_ranking, hooks.get("on_ranking")),
             on_attempt=_both(show_attempt, hooks.get("on_attempt")),
+            on_planning=show_planning,
         )
         if recorder:
             recorder.log_report(report)
@@ -141,7 +150,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         outcome = "built and tested a working tool" if report.success else "no construction passed the test"
         print(
-            f"{outcome} after {len(report.attempts)} attempt(s), {report.constructions_tried} construction(s); "
+            f"{outcome} after {len(report.attempts)} attempt(s), {report.constructions_tried} construction(s)"
+            + (f" ({len(report.planning)} more planned and found not buildable)" if report.planning else "")
+            + "; "
             f"{report.seconds.get('total', 0):.0f} s"
         )
         print(f"attempt log: {report.log_path}\nsummary: {report.summary_path}")

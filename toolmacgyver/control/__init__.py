@@ -14,6 +14,7 @@ Every motion returns a :class:`MotionResult`; physical failures (unreachable, re
 
 from .attaching import attach as attach
 from .attaching import held_attachment as held_attachment
+from .attaching import plan_pick_for_attach as plan_pick_for_attach
 from .controller import CONTROLLER_DIR as CONTROLLER_DIR
 from .controller import CONTROLLER_NAME as CONTROLLER_NAME
 from .controller import MinkArmIK as MinkArmIK
@@ -76,6 +77,7 @@ __all__ = [
     "pick_tool",
     "plan_grasp",
     "plan_path",
+    "plan_pick_for_attach",
     "release",
     "scoop",
     "slide_and_lift",

@@ -9,6 +9,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _unit
+from .grasping import GraspPlan, part_world_mesh, plan_grasp
 from .motions import CLOSE, Arm, MotionResult, move_to
 from .pose import Pose
 
@@ -33,6 +34,11 @@ SEAT_STEPS = 4
 CARRY_CLEARANCE = 0.002
 #: Rotations of the held part about the magnet axis that are tried, in [deg] from the best one.
 TWIST_STEPS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
+#: Where along the held part's length a grasp may be (fractions of its half length from the middle,
+#: middle first): when the middle grasp leaves the attachment out of reach, the hand takes the part elsewhere.
+GRASP_STATIONS = (0.0, -0.35, 0.35, -0.7, 0.7)
+#: Two grasps closer than this (metres and radians alike: 1 mm, 0.06 deg) are the same grasp.
+SAME_GRASP_TOL = 1e-3
 
 
 def held_attachment(env, part_id: str, point: int | ArrayLike, axis: ArrayLike | None = None):
@@ -221,6 +227,69 @@ class _HeldPointServo:
                 self.offset *= SERVO_LIMIT / norm
         self._last = desired
         return desired.translated(self.offset)
+
+
+def plan_pick_for_attach(
+    env,
+    held_part: str,
+    held_point: int | ArrayLike,
+    target_point: ArrayLike,
+    target_axis: ArrayLike,
+    *,
+    held_axis: ArrayLike | None = None,
+    standoff: float = STANDOFF,
+    arm: Arm | None = None,
+) -> GraspPlan:
+    """Grasps of ``held_part`` (lying still) from which :func:`attach` can make this attachment.
+
+    A person picks a handle where the joint can then be made: the grasps of :func:`plan_grasp` at the
+    stations of :data:`GRASP_STATIONS` along the part (middle first) are kept, in that order, when the arm
+    reaches them and, holding the part that way, reaches a pose that puts the attachment point ``standoff``
+    off the target (the check :func:`attach` makes after the pick). Planning only: nothing moves.
+
+    Returns
+    -------
+    GraspPlan
+        ``ok`` with the feasible options; else ``ok=False`` with the grasp planner's reason (the part cannot
+        be held) or ``"unreachable: ..."`` (it can, but from no grasp is the attachment within reach).
+    """
+    arm = _arm(env, arm)
+    point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
+    goal_point, goal_axis = _point(target_point, "target_point"), _unit(target_axis, "target_axis")
+    world_from_part = _part_pose(env, held_part)
+    vertices = np.asarray(part_world_mesh(env, held_part).vertices)[:, :2]
+    centre = vertices.mean(axis=0)
+    _, vectors = np.linalg.eigh(np.cov((vertices - centre).T))
+    major = vectors[:, 1]
+    half_length = 0.5 * float(np.ptp((vertices - centre) @ major))
+    feasible, first, seen = [], None, []
+    for station in GRASP_STATIONS:
+        near = np.array([*(centre + station * half_length * major), world_from_part.position[2]])
+        plan = plan_grasp(env, held_part, near=near, current=arm.site_pose)
+        first = first or plan
+        if not plan.ok:
+            return plan  # the part's width does not depend on where along it the hand is
+        for pose, approach in plan.options:
+            if any(max(pose.distance(p)) < SAME_GRASP_TOL for p in seen):
+                continue  # a station clipped to the end of the part gives the grasp of the one before
+            seen.append(pose)
+            if not (arm.reach(approach).converged and arm.reach(pose).converged):
+                continue
+            site_from_part = pose.inverse().compose(world_from_part)
+            if _plan_attach_pose(
+                env, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
+            ):
+                feasible.append((pose, approach))
+        if feasible:
+            return GraspPlan(held_part, True, "ok", tuple(feasible), width=first.width, height=first.height)
+    return GraspPlan(
+        held_part,
+        False,
+        f"unreachable: from none of {len(seen)} grasps of part {held_part} can the arm bring its attachment "
+        f"point {standoff * 100:.0f} cm off the target",
+        width=first.width,
+        height=first.height,
+    )
 
 
 def _site_for(world_from_part: Pose, site_from_part: Pose) -> Pose:

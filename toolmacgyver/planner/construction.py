@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..superquadric import Superquadric, compare_matrix
+from ..superquadric import Superquadric, compare_matrix, proportion_scales
 from .attachment import AttachmentFit
 from .contact import neighbour_joints
 from .inputs import (
@@ -135,8 +135,11 @@ def rank(
     ref_sqs = [p.superquadric for p in refs]
     part_sqs = [p.superquadric for p in cands]
     shape_err, scale_err = compare_matrix(ref_sqs, part_sqs)  # Alg. 1 lines 4-5, canonical
-    tables = ErrorTables.build(
-        shape_err, scale_err, [s.scales for s in ref_sqs], [s.scales for s in part_sqs]
+    tables = ErrorTables.build(  # line 8's proportions from the e2 <= 1 representative of each SQ
+        shape_err,
+        scale_err,
+        [proportion_scales(s) for s in ref_sqs],
+        [proportion_scales(s) for s in part_sqs],
     )
     compared = time.perf_counter()
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..superquadric import Superquadric, compare_matrix
+from ..superquadric import Superquadric, compare_matrix, proportion_scales
 from .inputs import check_scale, item_rng, prepare, seed_of
 from .scoring import ErrorTables, evaluate
 from .topk import best_assignments
@@ -154,7 +154,9 @@ def rank_substitutes(
             out.append(Substitute(name, (), math.inf, math.inf, math.inf, math.inf, sqs))
             continue
         shape, scale_err = compare_matrix(refs, list(sqs))
-        tables = ErrorTables.build(shape, scale_err, [r.scales for r in refs], [s.scales for s in sqs])
+        tables = ErrorTables.build(
+            shape, scale_err, [proportion_scales(r) for r in refs], [proportion_scales(s) for s in sqs]
+        )
         best = best_assignments(tables, weights, 1, name_rank=np.arange(len(sqs)))
         terms = evaluate(tables, best)
         out.append(

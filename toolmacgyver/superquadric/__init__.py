@@ -8,6 +8,7 @@ from .canonical import SQDifference as SQDifference
 from .canonical import canonical as canonical
 from .canonical import compare as compare
 from .canonical import compare_matrix as compare_matrix
+from .canonical import proportion_scales as proportion_scales
 from .fitting import FitOptions as FitOptions
 from .fitting import FitResult as FitResult
 from .fitting import FitStatus as FitStatus

@@ -124,6 +124,25 @@ def _equivalence_factor(e2: float) -> float:
     return (np.sqrt(2.0) / 2.0 - 1.0) * e2 + 2.0 - np.sqrt(2.0) / 2.0
 
 
+def proportion_scales(sq: Superquadric) -> np.ndarray:
+    """Scales (3,) [m] of the representative of ``sq``'s near-equivalent forms whose cross-section has
+    e2 <= 1: the ones to take proportions from (Algorithm 1, line 8).
+
+    A square prism (e2 ~ 0) and the same prism turned 45 degrees about its axis (e2 ~ 2, a diamond of
+    half-width sqrt 2 times larger) are the same surface; which of the two a fit lands in depends on where
+    it started, so the part's placement would decide its proportions. With a1/a2 in the near-equivalence's
+    range and e2 > 1 this returns the 45-degree form's ``(c min(a1, a2), c min(a1, a2), a3)``, else the
+    canonical scales.
+    """
+    base = canonical(sq)
+    a1, a2, a3 = base.scales.tolist()
+    e2 = float(base.exponents[1])
+    if e2 > 1.0 and min(a1, a2) / max(a1, a2) >= EQUIVALENT_RATIO_MIN:
+        side = _equivalence_factor(e2) * min(a1, a2)
+        return np.array([side, side, a3])
+    return base.scales.copy()
+
+
 def _new_z(new_z: int) -> np.ndarray:
     """sq_from_new of the right-handed relabelling that makes old axis ``new_z`` the z axis."""
     others = [i for i in range(3) if i != new_z]

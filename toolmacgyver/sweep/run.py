@@ -105,6 +105,16 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
                 "seconds": a.seconds.get("total"),
             }
         )
+    planning = [
+        {
+            "construction": "+".join(p.construction),
+            "rank": p.rank + 1,
+            "place": p.plan + 1,
+            "category": failure_category(p.reason),
+            "reason": p.reason,
+        }
+        for p in getattr(report, "planning", ())
+    ]
     first = next((i + 1 for i, a in enumerate(attempts) if a["success"]), None)
     record = {
         **_identity(case),
@@ -116,6 +126,7 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
         "constructions_tried": report.constructions_tried,
         "constructions": list(dict.fromkeys(a["construction"] for a in attempts)),
         "attempts": attempts,
+        "planning": planning,
         "ranking": [
             {"construction": "+".join(c.parts), "e_const": _finite(c.e_const)} for c in report.ranking[:5]
         ],

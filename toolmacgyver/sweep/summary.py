@@ -15,9 +15,10 @@ def summarise(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per (scenario, robot, attachments) in the order first seen.
 
     Rates are over the runs that finished (``status == "done"``); runs that crashed or whose worker died
-    are counted as ``errors`` beside them. Margins: of the attempts that broke, the smallest peak load over
-    the joint's rating (a break is clear when this is well above 1); of the attempts that worked, the largest
-    (a hold is clear when this is well below 1).
+    are counted as ``errors`` beside them. Attempts are physical ones; what the planner found it could not
+    build (nothing moved) is counted apart, in ``planning_failures``. Margins: of the attempts that broke,
+    the smallest peak load over the joint's rating (a break is clear when this is well above 1); of the
+    attempts that worked, the largest (a hold is clear when this is well below 1).
     """
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for record in records:
@@ -35,6 +36,7 @@ def _row(key: tuple[str, str, str], runs: list[dict[str, Any]]) -> dict[str, Any
     failures = Counter(a["category"] for r in done for a in r["attempts"] if not a["success"]) + Counter(
         "error" for _ in errors
     )
+    planning = Counter(p["category"] for r in done for p in r.get("planning", ()))
     broke = [_max_ratio(a) for r in done for a in r["attempts"] if a["category"] == "broke"]
     held = [_max_ratio(a) for r in done for a in r["attempts"] if a["success"]]
     expected = PAPER_OUTCOMES.get((done[0].get("scenario_name", scenario) if done else scenario, attachments))
@@ -53,6 +55,7 @@ def _row(key: tuple[str, str, str], runs: list[dict[str, Any]]) -> dict[str, Any
         "first_success_median": _quantile([r["first_success"] for r in done if r["first_success"]], 0.5),
         "wall_seconds_median": _quantile([r["wall_seconds"] for r in done], 0.5),
         "failures": dict(failures.most_common()),
+        "planning_failures": dict(planning.most_common()),
         "broke_load_ratio_min": min((b for b in broke if b is not None), default=None),
         "held_load_ratio_max": max((h for h in held if h is not None), default=None),
     }
@@ -87,6 +90,8 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
             else f"{_percent(row['paper_outcome_rate'])} ({row['paper_outcome']})"
         )
         failures = ", ".join(f"{k} {v}" for k, v in row["failures"].items()) or "none"
+        if row.get("planning_failures"):
+            failures += "; planned out: " + ", ".join(f"{k} {v}" for k, v in row["planning_failures"].items())
         margins = f"{_ratio(row['broke_load_ratio_min'])} / {_ratio(row['held_load_ratio_max'])}"
         lines.append(
             f"| {row['scenario']} | {row['robot']} | {row['attachments']} | {runs} "

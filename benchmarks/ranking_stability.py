@@ -1,0 +1,107 @@
+"""Ranking stability: does the same set of parts, placed elsewhere, get the same ranking?
+
+For each scenario and seed the scene is put in that seed's initial placement, the arm parks out of view, the
+cameras look, and the constructions are ranked with known attachments, as ``toolmacgyver build`` does before
+its first attempt (no arm motion beyond the park). Printed per scenario: the most common top-3 order and the
+share of seeds that give it, the seeds that do not (with their order), and the coefficient of variation of
+e_const over the seeds for each construction of that top 3 (and the largest over every construction with
+magnets on both parts).
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/ranking_stability.py [--quick] [--seeds 0-99]
+                                                                  [--scenarios hammer,spoon,spatula]
+
+``--quick``: seeds 0-9. Issue 15's target: the same top-3 order at >= 95% of seeds 0-99 for each shipped
+scenario, with e_const varying by <= 5% (coefficient of variation) per construction.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import statistics
+import time
+from collections import Counter
+
+import numpy as np
+
+import toolmacgyver  # noqa: F401  (sets MUJOCO_GL before MuJoCo is imported)
+from toolmacgyver.build import BuildOptions, initial_scene, look, make_build_env, rank_seen
+from toolmacgyver.scenario import load_scenario
+from toolmacgyver.sweep import parse_seeds
+
+TOP = 3
+TARGET_SHARE = 0.95
+TARGET_CV = 0.05
+
+
+def rankings(scenario: str, robot: str, seeds: list[int]) -> tuple[dict[int, list], list[float]]:
+    """Per seed, the ranked (construction, e_const) list; and the seconds each look-and-rank took."""
+    spec = load_scenario(scenario)
+    env = make_build_env(spec, BuildOptions(robot=robot))
+    ranked: dict[int, list] = {}
+    seconds = []
+    try:
+        for seed in seeds:
+            initial_scene(env, seed)
+            start = time.perf_counter()
+            rng = np.random.default_rng(seed)
+            ranking = rank_seen(spec, env, look(env, rng=rng), "known", rng=rng)
+            seconds.append(time.perf_counter() - start)
+            ranked[seed] = [("+".join(c.parts), float(c.e_const)) for c in ranking]
+    finally:
+        env.close()
+    return ranked, seconds
+
+
+def report(scenario: str, ranked: dict[int, list], seconds: list[float]) -> bool:
+    tops = {seed: tuple(name for name, _ in rows[:TOP]) for seed, rows in ranked.items()}
+    modal, count = Counter(tops.values()).most_common(1)[0]
+    share = count / len(tops)
+    values: dict[str, list[float]] = {}
+    for rows in ranked.values():
+        for name, e in rows:
+            if np.isfinite(e):
+                values.setdefault(name, []).append(e)
+    cv = {name: float(np.std(v) / np.mean(v)) for name, v in values.items() if len(v) == len(ranked)}
+    worst = max(cv, key=cv.get) if cv else None
+    print(
+        f"== {scenario}: {len(ranked)} seeds, look + rank {statistics.median(seconds):.2f} s per seed (median)"
+    )
+    print(f"   top-{TOP} order {' > '.join(modal)} at {count}/{len(tops)} seeds ({100 * share:.0f}%)")
+    for seed, top in tops.items():
+        if top != modal:
+            print(f"     seed {seed}: {' > '.join(top)}")
+    print("   e_const CV over seeds: " + ", ".join(f"{n} {100 * cv[n]:.1f}%" for n in modal if n in cv))
+    if worst is not None:
+        print(f"   largest CV of any construction: {worst} {100 * cv[worst]:.1f}%")
+    ok = share >= TARGET_SHARE and all(cv.get(n, 0.0) <= TARGET_CV for n in modal)
+    print(
+        f"   target (>= {100 * TARGET_SHARE:.0f}% same top {TOP}, CV <= {100 * TARGET_CV:.0f}%): "
+        f"{'met' if ok else 'NOT met'}\n"
+    )
+    return ok
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--quick", action="store_true", help="seeds 0-9")
+    parser.add_argument("--seeds", default="0-99")
+    parser.add_argument("--scenarios", default="hammer,spoon,spatula")
+    parser.add_argument("--robot", default="Panda")
+    args = parser.parse_args()
+    seeds = parse_seeds("0-9" if args.quick else args.seeds)
+    print(
+        f"ranking stability, known attachments, {args.robot}, seeds {seeds[0]}-{seeds[-1]} ({len(seeds)})\n"
+    )
+    for scenario in args.scenarios.split(","):
+        ranked, seconds = rankings(scenario, args.robot, seeds)
+        report(scenario, ranked, seconds)
+
+
+if __name__ == "__main__":
+    main()
