@@ -332,3 +332,43 @@ def test_a_killed_worker_loses_only_its_build_and_a_rerun_completes_it(tmp_path)
     assert [r["status"] for r in second.records] == ["done"] * 3
     lines = Path(second.runs_path).read_text().splitlines()
     assert len(lines) == 4  # three builds and the one error line, each written once
+
+
+@pytest.mark.slow
+def test_a_terminated_sweep_ends_its_workers(tmp_path):
+    """``kill`` (SIGTERM) on a sweep stops it as Ctrl-C does: its workers end with it, none is left building."""
+    import subprocess
+
+    sweep = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "toolmacgyver",
+            "sweep",
+            "hammer",
+            "--seeds",
+            "0",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    log, deadline, worker = tmp_path / "workers" / "worker-0.log", time.monotonic() + START_WAIT, None
+    while worker is None and time.monotonic() < deadline:
+        started = [
+            line for line in (log.read_text() if log.exists() else "").splitlines() if ": start " in line
+        ]
+        worker = int(started[0].split()[1].rstrip(":")) if started else None
+        time.sleep(0.05)
+    assert worker is not None, "the worker never started its build"
+    sweep.send_signal(signal.SIGTERM)
+    _, err = sweep.communicate(timeout=30)
+    assert sweep.returncode == 130 and "interrupted" in err
+    with pytest.raises(ProcessLookupError):
+        os.kill(worker, 0)
+    assert (
+        not (tmp_path / "runs.jsonl").read_text().strip()
+    )  # the build in flight is not recorded: a re-run does it

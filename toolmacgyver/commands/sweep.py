@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from datetime import datetime
 from pathlib import Path
@@ -114,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
+    signal.signal(signal.SIGTERM, _stop)  # `kill` ends the workers too, as Ctrl-C does
     result = run_sweep(
         cases,
         out,
@@ -132,6 +134,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"runs: {result.runs_path}\nsummary: {result.summary_path}")
     errors = sum(r["status"] != "done" for r in result.records)
     return 1 if errors else 0
+
+
+def _stop(signum, frame):
+    raise KeyboardInterrupt  # the pool's cleanup ends its workers; finished builds are in runs.jsonl
 
 
 def _clock(seconds: float) -> str:
