@@ -106,9 +106,14 @@ class LocalPool:
     def _run_one(self, slot: int, case: SweepCase) -> dict[str, Any] | None:
         proc = self._worker(slot)
         job = {"case": case.to_dict(), "out": str(self.out_dir), "timeout": self.timeout}
-        watchdog = None
+        watchdog, expired = None, threading.Event()
         if self.timeout is not None:
-            watchdog = threading.Timer(self.timeout + KILL_GRACE, proc.kill)
+
+            def expire() -> None:
+                expired.set()
+                proc.kill()
+
+            watchdog = threading.Timer(self.timeout + KILL_GRACE, expire)
             watchdog.daemon = True
             watchdog.start()
         try:
@@ -127,6 +132,11 @@ class LocalPool:
         status = proc.wait()
         with self._lock:
             self._procs.pop(slot, None)
+        if expired.is_set():
+            return error_record(
+                case,
+                f"the build ran past the {self.timeout:.0f} s limit and did not stop; its worker was killed",
+            )
         return error_record(
             case, f"worker process {proc.pid} died ({_describe_exit(status)}) during the build"
         )
