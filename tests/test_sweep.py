@@ -106,9 +106,15 @@ def test_failure_categories_come_from_the_reason(reason, category):
     assert failure_category(reason) == category
 
 
-def _attempt(construction, success, category="ok", ratio=None):
+def _attempt(construction, success, category="ok", ratio=None, rank=1):
     loads = {} if ratio is None else {"B0-C0": {"load": 10 * ratio, "rating": 10.0, "ratio": ratio}}
-    return {"construction": construction, "success": success, "category": category, "peak_loads": loads}
+    return {
+        "construction": construction,
+        "success": success,
+        "category": category,
+        "peak_loads": loads,
+        "rank": rank,
+    }
 
 
 def _run(scenario, attempts, *, attachments="known", seed=0, robot="Panda", status="done"):
@@ -148,10 +154,12 @@ def test_the_paper_outcomes_of_section_vi():
     assert not paper_outcome(_run("spatula", [_attempt("B+D", False, "unreachable"), refused, lifts]))
     assert paper_outcome(_run("spoon", [_attempt("B+D", True)]))
     assert not paper_outcome(_run("spoon", [_attempt("B+D", False, "missed"), _attempt("B+D", True)]))
-    tries = [_attempt(f"{h}+D", False, "timeout") for h in "ABC"] + [_attempt("C+B", True)]
-    assert paper_outcome(_run("spoon", tries, attachments="unknown"))
+    assert not paper_outcome(_run("spoon", [_attempt("C+D", True, rank=3)]))  # ranks 1-2 were planned out
+    tries = [_attempt(f"{h}+D", False, "timeout", rank=r) for r, h in enumerate("ABC", 1)]
+    assert paper_outcome(_run("spoon", [*tries, _attempt("C+B", True, rank=4)], attachments="unknown"))
+    # the 5th construction of the ranking, even if only two were built before it (the rest planned out)
     assert not paper_outcome(
-        _run("spoon", [_attempt("E+D", False, "timeout"), *tries], attachments="unknown")
+        _run("spoon", [*tries[:2], _attempt("C+B", True, rank=5)], attachments="unknown")
     )
     assert paper_outcome(_run("my_task", [works])) is None  # the paper states nothing for it
     assert paper_outcome(_run("hammer", [], status="error")) is None
@@ -207,7 +215,13 @@ def test_a_finished_sweep_is_not_run_again(tmp_path):
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"workers": -1}, "--workers"), ({"timeout": 0}, "--timeout")],
+    [
+        ({"workers": -1}, "--workers"),
+        ({"workers": 0}, "--workers"),
+        ({"timeout": 0}, "--timeout"),
+        ({"timeout": float("inf")}, "--timeout"),
+        ({"timeout": float("nan")}, "--timeout"),
+    ],
 )
 def test_sweep_options_are_checked(tmp_path, kwargs, message):
     with pytest.raises(InputError, match=message):
@@ -249,12 +263,19 @@ def test_a_build_past_its_time_limit_is_stopped():
         (["--workers", "0"], "--workers"),
         (["--max-attempts", "0"], "--max-attempts"),
         (["--timeout", "-5"], "--timeout"),
+        (["--timeout", "inf"], "--timeout"),
+        (["--timeout", "1e300"], "--timeout"),
     ],
 )
 def test_sweep_command_bad_options_are_one_line(tmp_path, capsys, extra, message):
     assert main(["sweep", "hammer", "--out", str(tmp_path), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_sweep_command_needs_a_scenario(tmp_path, capsys):
+    assert main(["sweep", "--out", str(tmp_path)]) == 2
+    assert "name at least one scenario" in capsys.readouterr().err
 
 
 def test_sweep_command_names_an_unknown_scenario(tmp_path, capsys):
@@ -283,6 +304,86 @@ def test_sweep_command_prints_the_table_of_a_finished_sweep(tmp_path, capsys):
     assert main(["sweep", "hammer", "--seeds", "0", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "| hammer | Panda | known | 1 | 100% | 100% (B+C broke, then B+D: 2 attempts)" in out
+
+
+def test_ray_before_the_scenarios_does_not_swallow_one(tmp_path, capsys):
+    case = SweepCase(**{**QUICK, "max_attempts": None}, seed=0)
+    record = {**_run("hammer", [_attempt("B+D", True)]), "key": case.key}
+    (tmp_path / "runs.jsonl").write_text(json.dumps(record) + "\n")
+    assert main(["sweep", "--ray", "hammer", "--seeds", "0", "--out", str(tmp_path)]) == 0  # nothing to run
+    assert "| hammer | Panda | known | 1 |" in capsys.readouterr().out
+
+
+def test_one_scenario_one_key_and_distinct_folders():
+    from toolmacgyver.scenario import scenario_path
+    from toolmacgyver.sweep.cases import scenario_key
+
+    assert scenario_key("hammer") == scenario_key(str(scenario_path("hammer"))) == "hammer"
+    a, b = (SweepCase(**{**QUICK, "scenario": name}, seed=0) for name in ("/x/a b.toml", "/x/a_b.toml"))
+    assert a.folder_name != b.folder_name
+
+
+class _Replay:
+    """A backend that answers each case from a list of records (to test the sweep folder alone)."""
+
+    def __init__(self, records):
+        self.records = records
+
+    def run(self, cases, on_record):
+        for case in cases:
+            on_record(next(r for r in self.records if r["key"] == case.key))
+
+
+def test_a_record_after_a_cut_line_starts_on_its_own_line(tmp_path, monkeypatch):
+    import toolmacgyver.sweep.local as local
+
+    cases = [SweepCase(**QUICK, seed=s) for s in (0, 1)]
+    done = [{**_run("hammer", [_attempt("B+D", True)], seed=c.seed), "key": c.key} for c in cases]
+    (tmp_path / "runs.jsonl").write_text(json.dumps(done[0]) + "\n" + '{"key": "hammer/Pa')
+    monkeypatch.setattr(local, "LocalPool", lambda *args, **kwargs: _Replay(done))
+    result = run_sweep(cases, tmp_path, workers=1)
+    assert (result.ran, result.skipped) == (1, 1)
+    assert set(read_runs(tmp_path / "runs.jsonl")) == {c.key for c in cases}
+
+
+def _fake_worker(body: str) -> list[str]:
+    """A worker command that answers each job with ``body`` (Python; ``job`` is the parsed job)."""
+    script = f"import json, os, sys\nfor line in sys.stdin:\n    job = json.loads(line)\n    {body}\n"
+    return [sys.executable, "-c", script]
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ('sys.stdout.write(\'{"key": "cut\'); sys.stdout.flush(); os._exit(9)', "died (exit status 9)"),
+        ("print('not a record', flush=True)", "answered something other than a record"),
+    ],
+)
+def test_the_pool_records_a_worker_that_dies_mid_answer_or_answers_garbage(tmp_path, body, message):
+    from toolmacgyver.sweep.local import LocalPool
+
+    records = []
+    cases = [SweepCase(**QUICK, seed=s) for s in (0, 1, 2)]
+    LocalPool(2, tmp_path, command=_fake_worker(body)).run(cases, records.append)
+    assert sorted(r["key"] for r in records) == sorted(c.key for c in cases)  # every case, each once
+    assert all(r["status"] == "error" and message in r["error"] for r in records)
+    assert all("worker-" in r["error"] for r in records)  # it says where the worker's log is
+
+
+def test_the_pool_stops_and_says_so_when_the_runs_file_cannot_be_written(tmp_path):
+    from toolmacgyver.sweep.local import LocalPool
+
+    answer = "print(json.dumps({'key': job['case']['scenario'], 'status': 'done'}), flush=True)"
+    calls = []
+
+    def full_disk(record):
+        calls.append(record)
+        raise OSError(28, "No space left on device")
+
+    cases = [SweepCase(**QUICK, seed=s) for s in range(6)]
+    with pytest.raises(OSError, match="No space left"):
+        LocalPool(1, tmp_path, command=_fake_worker(answer)).run(cases, full_disk)
+    assert len(calls) == 1  # it stopped at the first failed write
 
 
 # -- real builds -------------------------------------------------------------------------------------------
@@ -372,3 +473,31 @@ def test_a_terminated_sweep_ends_its_workers(tmp_path):
     assert (
         not (tmp_path / "runs.jsonl").read_text().strip()
     )  # the build in flight is not recorded: a re-run does it
+
+
+def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(tmp_path):
+    """The blow's measurement window may miss the step a joint let go in; the break event has the load."""
+    from types import SimpleNamespace
+
+    from toolmacgyver.scenario import load_scenario
+    from toolmacgyver.sweep.run import done_record
+
+    broke = SimpleNamespace(
+        construction=("B", "D"),
+        rank=1,
+        plan=0,
+        success=False,
+        seconds={"total": 5.0},
+        reason="strike: broke: a magnet joint of the tool let go at 10.2 N",
+        peak_loads={"B0-D0": 7.5},
+        events=[{"source": "magnet", "kind": "broke", "parts": ["B", "D"], "magnets": [0, 0], "load": 10.2}],
+    )
+    report = SimpleNamespace(
+        attempts=[broke], planning=[], constructions_tried=1, ranking=[], seconds={}, success=False
+    )
+    record = done_record(
+        SweepCase(**QUICK, seed=0), load_scenario("hammer"), report, folder=tmp_path, wall=1.0
+    )
+    (attempt,) = record["attempts"]
+    assert attempt["category"] == "broke"
+    assert attempt["peak_loads"]["B0-D0"] == {"load": 10.2, "rating": 10.0, "ratio": 1.02}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import signal
 import sys
 from datetime import datetime
@@ -20,7 +21,7 @@ def register(subparsers) -> None:
         "per (scenario, robot, attachments) go to <out>/summary.json and a table.",
     )
     parser.add_argument(
-        "scenarios", nargs="+", metavar="SCENARIO", help="hammer, spoon, spatula or .toml paths"
+        "scenarios", nargs="*", metavar="SCENARIO", help="hammer, spoon, spatula or .toml paths"
     )
     parser.add_argument("--robots", default="Panda", help="comma-separated: Panda,Sawyer (default: Panda)")
     parser.add_argument(
@@ -42,7 +43,7 @@ def register(subparsers) -> None:
         default=None,
         metavar="ADDRESS",
         help="run the builds as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
-        "(ray://head:10001, head:6379 or auto); needs pip install '.[ray]'",
+        "(ray://HOST:PORT, HOST:PORT or auto; anything else is read as a scenario); needs pip install '.[ray]'",
     )
     parser.add_argument(
         "--max-attempts", type=int, default=None, metavar="K", help="each build's attempt budget"
@@ -66,18 +67,22 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InputError
     from ..scenario import load_scenario
     from ..sweep import ATTACHMENTS, ROBOTS, expand, format_table, parse_choices, parse_seeds, run_sweep
-    from ..sweep.sweep import prepare_out
+    from ..sweep.cases import scenario_key
+    from ..sweep.sweep import check_timeout, prepare_out
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if args.max_attempts is not None and args.max_attempts < 1:
         raise InputError(f"--max-attempts must be at least 1, got {args.max_attempts}")
-    if not args.timeout > 0:
-        raise InputError(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
-    for scenario in dict.fromkeys(args.scenarios):
+    check_timeout(args.timeout)
+    if args.ray and not _looks_like_address(args.ray):  # `--ray hammer spoon`: hammer is a scenario
+        args.scenarios, args.ray = [args.ray, *args.scenarios], ""
+    if not args.scenarios:
+        raise InputError("name at least one scenario: hammer, spoon, spatula or a .toml path")
+    for scenario in args.scenarios:
         load_scenario(scenario)  # a bad spec is one error now, not one per build
     cases = expand(
-        list(dict.fromkeys(args.scenarios)),
+        list(dict.fromkeys(scenario_key(s) for s in args.scenarios)),
         parse_choices(args.robots, "--robots", ROBOTS),
         parse_choices(args.attachments, "--attachments", ATTACHMENTS),
         parse_seeds(args.seeds),
@@ -115,16 +120,21 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    signal.signal(signal.SIGTERM, _stop)  # `kill` ends the workers too, as Ctrl-C does
-    result = run_sweep(
-        cases,
-        out,
-        workers=args.workers,
-        ray=args.ray is not None,
-        ray_address=args.ray or None,
-        timeout=args.timeout,
-        on_progress=progress,
-    )
+    # `kill` or a dropped terminal stops the sweep as Ctrl-C does, ending its workers
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        result = run_sweep(
+            cases,
+            out,
+            workers=args.workers,
+            ray=args.ray is not None,
+            ray_address=args.ray or None,
+            timeout=args.timeout,
+            on_progress=progress,
+        )
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     if result.skipped:
         print(f"sweep: {result.skipped} build(s) already in {result.runs_path}, skipped", file=sys.stderr)
     if args.json:
@@ -134,6 +144,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"runs: {result.runs_path}\nsummary: {result.summary_path}")
     errors = sum(r["status"] != "done" for r in result.records)
     return 1 if errors else 0
+
+
+def _looks_like_address(text: str) -> bool:
+    """A Ray address: ``auto``, ``HOST:PORT`` or ``ray://HOST:PORT`` (anything else after ``--ray`` is taken
+    for the first scenario)."""
+    return text == "auto" or text.startswith("ray://") or re.fullmatch(r"[\w.-]+:\d+", text) is not None
 
 
 def _stop(signum, frame):

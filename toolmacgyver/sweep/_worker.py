@@ -14,12 +14,16 @@ import signal
 import sys
 from pathlib import Path
 
+#: prctl(2) option: the signal the kernel sends this process when its parent thread ends.
+PR_SET_PDEATHSIG = 1
+
 
 def main() -> int:
     answers = os.fdopen(os.dup(sys.stdout.fileno()), "w", buffering=1)
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
     # The pool owns interrupts: Ctrl-C stops the sweep, which ends its workers (they do not die mid-write).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_the_sweep()
 
     import toolmacgyver  # noqa: F401  (selects headless rendering before MuJoCo loads)
 
@@ -37,6 +41,19 @@ def main() -> int:
         _log(f"end {case.key} ({record['status']})")
         answers.write(json.dumps(record) + "\n")
     return 0
+
+
+def _die_with_the_sweep() -> None:
+    """On Linux, have the kernel kill this worker when the sweep that started it is gone, however it ended
+    (``kill -9``, a dropped ssh session): a hung build would otherwise run on unseen."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):  # not Linux: the worker ends when its stdin closes, after its build
+        return
+    if os.getppid() == 1:  # the sweep died before the request was made
+        os._exit(1)
 
 
 def _log(message: str) -> None:

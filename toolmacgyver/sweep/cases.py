@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -66,8 +67,10 @@ class SweepCase:
 
     @property
     def folder_name(self) -> str:
-        """A file-system-safe name for the case's own output folder."""
-        return re.sub(r"[^A-Za-z0-9_.-]+", "_", self.key)
+        """A file-system-safe name for the case's own output folder, unique per key (``a b.toml`` and
+        ``a_b.toml`` read alike, so a short hash of the key follows)."""
+        digest = hashlib.sha1(self.key.encode()).hexdigest()[:8]
+        return f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', self.key)[-80:]}-{digest}"
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -75,6 +78,16 @@ class SweepCase:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepCase:
         return cls(**data)
+
+
+def scenario_key(scenario: str) -> str:
+    """How a case names its scenario: the bare name for a spec in the scenario folder (``tasks/hammer.toml``
+    and ``hammer`` are one scenario), else the spec's absolute path (the same file from any working folder)."""
+    from ..scenario import scenario_dir, scenario_path
+
+    path = scenario_path(scenario).resolve()
+    folder = scenario_dir().resolve()
+    return path.stem if path.parent == folder and path.suffix == ".toml" else str(path)
 
 
 def parse_seeds(text: str) -> list[int]:

@@ -38,18 +38,28 @@ class LocalPool:
         The sweep folder; worker logs go to ``out_dir/workers/worker-<slot>.log``.
     timeout : float or None
         Per-build time limit [s].
+    command : list of str, optional
+        The worker's command line (default: this Python running :mod:`toolmacgyver.sweep._worker`).
     """
 
-    def __init__(self, workers: int, out_dir: Path, *, timeout: float | None = None) -> None:
+    def __init__(
+        self, workers: int, out_dir: Path, *, timeout: float | None = None, command: list[str] | None = None
+    ) -> None:
         self.workers = int(workers)
         self.out_dir = Path(out_dir)
         self.timeout = timeout
+        self.command = list(command or [sys.executable, "-m", "toolmacgyver.sweep._worker"])
         self._procs: dict[int, subprocess.Popen] = {}
         self._lock = threading.Lock()
         self._stopping = threading.Event()
+        self._closed = False
+        self._failure: BaseException | None = None
 
     def run(self, cases: Iterable[SweepCase], on_record: Callable[[dict[str, Any]], None]) -> None:
-        """Run every case; ``on_record(record)`` is called for each as it ends, from one thread at a time."""
+        """Run every case; ``on_record(record)`` is called for each as it ends, from one thread at a time.
+
+        An exception from ``on_record`` (``runs.jsonl`` cannot be written) stops the pool and is raised here.
+        """
         jobs: queue.Queue[SweepCase] = queue.Queue()
         for case in cases:
             jobs.put(case)
@@ -73,10 +83,15 @@ class LocalPool:
         finally:
             self._stopping.set()
             self.close()
+            for thread in threads:
+                thread.join(timeout=5.0)
+        if self._failure is not None:
+            raise self._failure
 
     def close(self) -> None:
         """End every worker (their builds in flight are not recorded: a re-run does them)."""
         with self._lock:
+            self._closed = True
             procs, self._procs = list(self._procs.values()), {}
         for proc in procs:
             if proc.poll() is None:
@@ -86,11 +101,6 @@ class LocalPool:
                 if stream is not None:
                     stream.close()
 
-    def worker_pids(self) -> list[int]:
-        """Process ids of the live workers."""
-        with self._lock:
-            return [p.pid for p in self._procs.values() if p.poll() is None]
-
     # -- one slot ------------------------------------------------------------------------------------------
 
     def _serve(self, slot: int, jobs: queue.Queue, report: Callable[[dict[str, Any]], None]) -> None:
@@ -99,12 +109,25 @@ class LocalPool:
                 case = jobs.get_nowait()
             except queue.Empty:
                 return
-            record = self._run_one(slot, case)
-            if record is not None and not self._stopping.is_set():
+            try:
+                record = self._run_one(slot, case)
+            except Exception as error:  # a fault of the pool itself costs this case, not the rest
+                if self._stopping.is_set():
+                    return
+                record = error_record(
+                    case, f"the sweep could not run the build: {type(error).__name__}: {error}"
+                )
+            if record is None or self._stopping.is_set():
+                return
+            try:
                 report(record)
+            except BaseException as error:  # runs.jsonl cannot be written: stop, and say why
+                self._failure = error
+                self._stopping.set()
+                return
 
     def _run_one(self, slot: int, case: SweepCase) -> dict[str, Any] | None:
-        proc = self._worker(slot)
+        proc, log = self._worker(slot)
         job = {"case": case.to_dict(), "out": str(self.out_dir), "timeout": self.timeout}
         watchdog, expired = None, threading.Event()
         if self.timeout is not None:
@@ -125,8 +148,13 @@ class LocalPool:
         finally:
             if watchdog is not None:
                 watchdog.cancel()
-        if line:
-            return json.loads(line)
+        if line.endswith("\n"):  # a whole answer; a worker killed mid-write leaves a line without its end
+            try:
+                return json.loads(line)
+            except json.JSONDecodeError:
+                return error_record(
+                    case, f"worker process {proc.pid} answered something other than a record (see {log})"
+                )
         if self._stopping.is_set():
             return None
         status = proc.wait()
@@ -138,30 +166,32 @@ class LocalPool:
                 f"the build ran past the {self.timeout:.0f} s limit and did not stop; its worker was killed",
             )
         return error_record(
-            case, f"worker process {proc.pid} died ({_describe_exit(status)}) during the build"
+            case, f"worker process {proc.pid} died ({_describe_exit(status)}) during the build (see {log})"
         )
 
-    def _worker(self, slot: int) -> subprocess.Popen:
+    def _worker(self, slot: int) -> tuple[subprocess.Popen, Path]:
+        path = self.out_dir / "workers" / f"worker-{slot}.log"
         with self._lock:
+            if self._closed:
+                raise RuntimeError("the pool is closed")
             proc = self._procs.get(slot)
             if proc is not None and proc.poll() is None:
-                return proc
-            log = (self.out_dir / "workers" / f"worker-{slot}.log").open("a")
+                return proc, path
             env = dict(os.environ)
             env.setdefault("OPENBLAS_NUM_THREADS", "1")  # one build per core: threaded BLAS only contends
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "toolmacgyver.sweep._worker"],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                stderr=log,
-                text=True,
-                bufsize=1,
-                env=env,
-                start_new_session=True,  # a terminal's Ctrl-C reaches the sweep, which ends the workers
-            )
-            log.close()
+            with path.open("a") as log:
+                proc = subprocess.Popen(
+                    self.command,
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    stderr=log,
+                    text=True,
+                    bufsize=1,
+                    env=env,
+                    start_new_session=True,  # a terminal's Ctrl-C reaches the sweep, which ends the workers
+                )
             self._procs[slot] = proc
-            return proc
+            return proc, path
 
 
 def _describe_exit(status: int) -> str:

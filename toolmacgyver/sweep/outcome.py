@@ -59,7 +59,8 @@ def _hammer_known(attempts, run) -> bool:
 
 
 def _spoon_known(attempts, run) -> bool:
-    return len(attempts) == 1 and attempts[0]["success"]
+    # the first-ranked construction, at the first attempt (not the 3rd, after two were planned out)
+    return len(attempts) == 1 and attempts[0]["success"] and attempts[0].get("rank", 1) == 1
 
 
 def _spatula_known(attempts, run) -> bool:
@@ -75,7 +76,8 @@ def _spatula_known(attempts, run) -> bool:
 
 
 def _within_first_four(attempts, run) -> bool:
-    return bool(run["success"]) and run["constructions_tried"] <= 4
+    # the working construction is among the first 4 of the ranking, counting those that were planned out
+    return any(a["success"] and a.get("rank", 1) <= 4 for a in attempts)
 
 
 PAPER_OUTCOMES: dict[tuple[str, str], PaperOutcome] = {

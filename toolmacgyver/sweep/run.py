@@ -85,7 +85,13 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
     attempts = []
     for a in report.attempts:
         loads = {}
-        for pair, load in a.peak_loads.items():
+        peaks = dict(a.peak_loads)
+        for event in a.events:  # a joint that broke peaked at its breaking load, whenever it was measured
+            if event.get("source") == "magnet" and event.get("kind") == "broke":
+                (pa, pb), (ma, mb) = event["parts"], event["magnets"]
+                pair = f"{pa}{ma}-{pb}{mb}"
+                peaks[pair] = max(peaks.get(pair, 0.0), float(event["load"]))
+        for pair, load in peaks.items():
             rating = ratings.get(pair)
             loads[pair] = {
                 "load": round(float(load), 3),

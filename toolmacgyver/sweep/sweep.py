@@ -17,6 +17,8 @@ from .summary import summarise
 
 RUNS_FILE = "runs.jsonl"
 SUMMARY_FILE = "summary.json"
+#: The longest per-build time limit [s] (7 days); beyond, a timer cannot be set (and a typo is likelier).
+MAX_TIMEOUT = 7 * 24 * 3600.0
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,14 @@ def prepare_out(out_dir: Path) -> Path:
     return out_dir
 
 
+def check_timeout(timeout: float | None) -> None:
+    """A per-build time limit must be a positive, finite number of seconds, at most :data:`MAX_TIMEOUT`."""
+    if timeout is not None and not (0 < timeout <= MAX_TIMEOUT):
+        raise InputError(
+            f"--timeout must be a number of seconds in (0, {MAX_TIMEOUT:.0f}] (7 days), got {timeout:g}"
+        )
+
+
 def run_sweep(
     cases: Sequence[SweepCase],
     out_dir: Path,
@@ -116,9 +126,8 @@ def run_sweep(
     keys = [c.key for c in cases]
     if len(set(keys)) != len(keys):
         raise InputError("the sweep names the same build twice")
-    if timeout is not None and not timeout > 0:
-        raise InputError(f"--timeout must be a positive number of seconds, got {timeout}")
-    workers = int(workers or os.cpu_count() or 1)
+    check_timeout(timeout)
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
     out_dir = prepare_out(out_dir)
@@ -139,6 +148,8 @@ def run_sweep(
 
             backend = LocalPool(workers, out_dir, timeout=timeout)
         with runs_path.open("a", encoding="utf-8") as runs:
+            if runs.tell() and not runs_path.read_bytes().endswith(b"\n"):
+                runs.write("\n")  # a line cut short by a kill: the next record starts on its own line
 
             def on_record(record: dict[str, Any]) -> None:
                 nonlocal done
