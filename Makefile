@@ -10,7 +10,7 @@ export MUJOCO_GL ?= egl
 
 .PHONY: install demo test test-fast lint format bench doctor clean-venv
 
-$(STAMP): setup.cfg pyproject.toml
+$(STAMP): setup.cfg setup.py pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $@

@@ -28,12 +28,14 @@ from robosuite.controllers.composite.composite_controller import (
     register_composite_controller,
 )
 
+from .._data import data_dir
 from ..errors import EnvironmentProblem, InputError
 from .ik import ArmIK, IKOptions, IKResult
 from .pose import Pose
 
-#: The controller configs shipped with the project: ``<repo>/controllers/mink_ik_<robot>.json``.
-CONTROLLER_DIR = Path(__file__).resolve().parents[2] / "controllers"
+#: The controller configs shipped with the project: ``<repo>/controllers/mink_ik_<robot>.json``, or their
+#: copy in an installed wheel.
+CONTROLLER_DIR = data_dir("controllers")
 CONTROLLER_NAME = "MINK_ARM_IK"
 
 
@@ -223,7 +225,10 @@ def controller_config_path(robot: str) -> Path:
     if not path.is_file():
         shipped = sorted(p.stem.removeprefix("mink_ik_") for p in CONTROLLER_DIR.glob("mink_ik_*.json"))
         if not CONTROLLER_DIR.is_dir():
-            raise EnvironmentProblem(f"no controller folder {CONTROLLER_DIR} (run from a source checkout)")
+            raise EnvironmentProblem(
+                f"no controller folder {CONTROLLER_DIR}: this installation lacks the package data; "
+                "reinstall toolmacgyver (pip install .) or run from a source checkout"
+            )
         raise InputError(f"no MINK_ARM_IK config for robot {robot!r} in {CONTROLLER_DIR}; shipped: {shipped}")
     return path
 

@@ -7,6 +7,7 @@ import re
 import sys
 from pathlib import Path
 
+from .._data import data_dir
 from ._locate import find_line
 from ._validate import ScenarioError, suggestion
 from .spec import Scenario
@@ -16,8 +17,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10 needs the tomli backport
     import tomli as tomllib
 
-#: The shipped specs: ``<repo>/tasks``. The environment variable ``TOOLMACGYVER_TASKS`` overrides it.
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "tasks"
+#: The shipped specs: ``<repo>/tasks``, or their copy in an installed wheel. ``TOOLMACGYVER_TASKS``
+#: overrides it.
+SCENARIO_DIR = data_dir("tasks")
 TASKS_ENV = "TOOLMACGYVER_TASKS"
 
 
