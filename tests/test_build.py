@@ -259,11 +259,24 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
 
 @pytest.mark.slow
 def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
-    attempts_seen = []
+    attempts_seen, stages = [], []
     report = run_build(
-        "hammer", BuildOptions(max_attempts=1, out_dir=tmp_path), on_attempt=attempts_seen.append
+        "hammer",
+        BuildOptions(max_attempts=1, out_dir=tmp_path),
+        on_attempt=attempts_seen.append,
+        on_stage=lambda name, seconds, outcome: stages.append((name, seconds, outcome)),
     )
     assert len(report.attempts) == 1 == len(attempts_seen)
+    # a line per stage as it ends, in order, with its wall time
+    assert [name for name, _, _ in stages][:5] == [
+        "setup",
+        "perceive",
+        "rank",
+        "attempt 1: pick",
+        "attempt 1: attach",
+    ]
+    assert all(seconds >= 0 for _, seconds, _ in stages)
+    assert stages[-1][2] == ("ok" if report.success else report.attempts[0].reason.split(": ", 1)[1])
     lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
     assert len(lines) == 1
     record = json.loads(lines[0])

@@ -189,6 +189,7 @@ def run_build(
     on_perception: Callable[[Any, Any], None] | None = None,
     on_attempt_start: Callable[[int, Any], None] | None = None,
     on_planning: Callable[[Attempt], None] | None = None,
+    on_stage: Callable[[str, float, str], None] | None = None,
     env=None,
 ) -> BuildReport:
     """Perceive, rank, then build and test constructions in rank order until one succeeds.
@@ -207,6 +208,10 @@ def run_build(
     on_planning : callable, optional
         Called with each construction (place) the planner found it cannot build from where the parts lie
         (an :class:`Attempt` with ``physical=False``; it does not count against the budget).
+    on_stage : callable, optional
+        Called as ``on_stage(name, seconds, outcome)`` as each stage ends: ``"setup"``, ``"perceive"``,
+        ``"rank"``, then ``"attempt K: pick"``, ``"attempt K: attach"`` and the test's name per attempt, with
+        its wall time [s] and ``"ok"`` or the reason it failed.
     env : ToolConstructionEnv, optional
         An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
     """
@@ -221,6 +226,8 @@ def run_build(
         now = time.perf_counter()
         timings[stage] = round(now - clock, 3)
         clock = now
+        if on_stage is not None and stage != "build_and_test":
+            on_stage(stage, timings[stage], "ok")
 
     options.out_dir.mkdir(parents=True, exist_ok=True)
     log_path, summary_path = options.out_dir / "attempts.jsonl", options.out_dir / "summary.json"
@@ -277,6 +284,7 @@ def run_build(
                         plan_index,
                         len(attempts),
                         grasp=grasp,
+                        on_stage=on_stage,
                     )
                     log.write(json.dumps(attempt.to_dict()) + "\n")
                     log.flush()
@@ -440,6 +448,7 @@ def _attempt(
     index: int,
     *,
     grasp=None,
+    on_stage: Callable[[str, float, str], None] | None = None,
 ) -> Attempt:
     """Reset the scene, build ``construction`` joining ``held`` (on the grasp part) to ``target`` (on the
     action part) and test it. ``grasp``: the pick's grasps (from :func:`_plan_attempt`; the pick plans its
@@ -473,6 +482,11 @@ def _attempt(
     attempt.attachment.update(target.describe())
 
     def stage(name: str, result) -> bool:
+        nonlocal last
+        now = time.perf_counter()
+        if on_stage is not None:
+            on_stage(f"attempt {index + 1}: {name}", now - last, result.reason if not result.ok else "ok")
+        last = now
         details = dict(result.details)
         attempt.stages.append(
             {
@@ -492,7 +506,7 @@ def _attempt(
             attempt.reason = f"{name}: {result.reason}"
         return result.ok
 
-    clock = time.perf_counter()
+    clock = last = time.perf_counter()
     built = stage("pick", pick(env, handle, grasp=grasp, arm=arm)) and stage(
         "attach",
         attach(env, handle, held.point, head, target.point, target.axis, held_axis=held.axis, arm=arm),

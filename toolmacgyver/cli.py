@@ -15,6 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from . import __version__
+from ._quiet import quiet_robosuite
 from .errors import ToolMacgyverError
 
 
@@ -34,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(Nair et al., ICRA 2019) and robosuite build-and-test.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument(
+        "--verbose", action="store_true", help="also show robosuite's startup messages (hidden by default)"
+    )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in command_modules():
         importlib.import_module(f"{__package__}.commands.{name}").register(subparsers)
@@ -43,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if not args.verbose:
+        quiet_robosuite()
     try:
         status = args.func(args)
     except ToolMacgyverError as error:

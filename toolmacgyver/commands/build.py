@@ -105,6 +105,10 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
+    def show_stage(name: str, seconds: float, outcome: str) -> None:
+        said = "" if outcome == "ok" else f" - {outcome}"
+        print(f"  {name} {seconds:.1f} s{said}", file=sys.stderr if quiet else sys.stdout, flush=True)
+
     def show_planning(refusal) -> None:
         print(
             f"planned: {'+'.join(refusal.construction)} (rank {refusal.rank + 1}, place {refusal.plan + 1}) "
@@ -134,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
             on_ranking=_both(show_ranking, hooks.get("on_ranking")),
             on_attempt=_both(show_attempt, hooks.get("on_attempt")),
             on_planning=show_planning,
+            on_stage=show_stage,
         )
         if recorder:
             recorder.log_report(report)

@@ -26,6 +26,9 @@ def main() -> int:
     _die_with_the_sweep()
 
     import toolmacgyver  # noqa: F401  (selects headless rendering before MuJoCo loads)
+    from toolmacgyver._quiet import quiet_robosuite
+
+    quiet_robosuite()  # the worker's log keeps what is about the builds
 
     from .cases import SweepCase
     from .run import run_case
