@@ -50,10 +50,18 @@ def rankings(scenario: str, robot: str, seeds: list[int]) -> tuple[dict[int, lis
             rng = np.random.default_rng(seed)
             ranking = rank_seen(spec, env, look(env, rng=rng), "known", rng=rng)
             seconds.append(time.perf_counter() - start)
-            ranked[seed] = [("+".join(c.parts), float(c.e_const)) for c in ranking]
+            ranked[seed] = [(_label(c), float(c.e_const)) for c in ranking]
     finally:
         env.close()
     return ranked, seconds
+
+
+def _label(construction) -> str:
+    """The parts and, where a pair has several, which magnets join them (``B+D/0,1``: magnet index per
+    joint side), so that two configurations of one construction are told apart."""
+    name = "+".join(construction.parts)
+    choice = construction.attachment_choice
+    return f"{name}/{','.join(map(str, choice))}" if choice else name
 
 
 def report(scenario: str, ranked: dict[int, list], seconds: list[float]) -> bool:
@@ -71,6 +79,9 @@ def report(scenario: str, ranked: dict[int, list], seconds: list[float]) -> bool
         f"== {scenario}: {len(ranked)} seeds, look + rank {statistics.median(seconds):.2f} s per seed (median)"
     )
     print(f"   top-{TOP} order {' > '.join(modal)} at {count}/{len(tops)} seeds ({100 * share:.0f}%)")
+    for k in range(1, TOP):
+        same = sum(top[:k] == modal[:k] for top in tops.values())
+        print(f"   its first {k}: at {same}/{len(tops)} seeds ({100 * same / len(tops):.0f}%)")
     for seed, top in tops.items():
         if top != modal:
             print(f"     seed {seed}: {' > '.join(top)}")
