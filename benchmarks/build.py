@@ -60,6 +60,7 @@ def one_run(scenario: str, robot: str, attachments: str, seed: int) -> dict:
             f"{'SUCCESS' if a.success else a.reason}"
             for a in report.attempts
         ],
+        "planned_out": [f"{'+'.join(p.construction)}: {p.reason}" for p in report.planning],
         "success": report.success,
         "constructions": report.constructions_tried,
         "configurations": int(report.ranking.n_configurations),
@@ -100,6 +101,8 @@ def main() -> None:
         print("   phases [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in run["phases"].items()))
         for i, line in enumerate(run["attempts"], 1):
             print(f"   attempt {i}: {line}")
+        for line in run["planned_out"]:
+            print(f"   planned out (no attempt): {line}")
         outcome = "worked" if run["success"] else "no working tool"
         print(
             f"   ours: {outcome} after {len(run['attempts'])} attempt(s), {run['constructions']} "
