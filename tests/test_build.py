@@ -184,7 +184,7 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
     the construction; a failed attach tries the next place."""
     import toolmacgyver.build as build
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, grasp=None):
+    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
         handle = construction.parts[0]
         reason = "pick: grasp failed: too wide" if handle == "B" else "attach: timeout: no magnets engaged"
         return build.Attempt(index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason)
@@ -227,7 +227,7 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
             index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason, physical=False
         )
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, grasp=None):
+    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
         built.append((tuple(construction.parts), plan_index))
         return build.Attempt(
             index,

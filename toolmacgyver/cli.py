@@ -28,8 +28,15 @@ def command_modules() -> list[str]:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a mistake on the command line said in one line (not after the usage block)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="toolmacgyver",
         description="Construct a tool from parts on a table: superquadric fitting, construction ranking "
         "(Nair et al., ICRA 2019) and robosuite build-and-test.",

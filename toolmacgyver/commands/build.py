@@ -9,6 +9,8 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
+from . import _args
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -26,7 +28,7 @@ def register(subparsers) -> None:
         default="known",
         help="whether the planner knows where the magnets are (default: known)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seeds placements, segmentation and fits")
+    parser.add_argument("--seed", type=_args.seed, default=0, help="seeds placements, segmentation and fits")
     parser.add_argument(
         "--max-attempts",
         type=int,
@@ -72,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--max-attempts must be at least 1, got {args.max_attempts}")
     spec = load_scenario(args.scenario)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = args.out or Path("logs") / f"{spec.name}-{args.robot.lower()}-{args.attachments}-{stamp}"
+    out = _args.output_folder(
+        args.out or Path("logs") / f"{spec.name}-{args.robot.lower()}-{args.attachments}-{stamp}"
+    )
     options = BuildOptions(
         robot=args.robot,
         attachments=args.attachments,

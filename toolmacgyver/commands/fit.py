@@ -11,6 +11,8 @@ import argparse
 import json
 from pathlib import Path
 
+from . import _args
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -27,7 +29,7 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--units", default="m", choices=("m", "cm", "mm"), help="length unit of the file (default m)"
     )
-    parser.add_argument("--seed", type=int, default=0, help="subsampling seed (default 0)")
+    parser.add_argument("--seed", type=_args.seed, default=0, help="subsampling seed (default 0)")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument(
         "--record",

@@ -12,6 +12,8 @@ import argparse
 import json
 from pathlib import Path
 
+from . import _args
+
 POINTS_PER_SURFACE = 2000
 """Points sampled on each reference component and on each part given as a mesh."""
 
@@ -79,7 +81,7 @@ def register(subparsers) -> None:
         help="Λ for (e_shape, e_scale, e_ratio, e_att), default the paper's 1,1,5,5",
     )
     parser.add_argument("--top", type=int, metavar="K", help="show only the best K constructions")
-    parser.add_argument("--seed", type=int, default=0, help="seed of sampling and fitting (default 0)")
+    parser.add_argument("--seed", type=_args.seed, default=0, help="seed of sampling and fitting (default 0)")
     parser.add_argument("--json", action="store_true", help="print the ranking as one JSON object")
     parser.add_argument(
         "--record",

@@ -17,6 +17,8 @@ import json
 import sys
 from pathlib import Path
 
+from . import _args
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -54,7 +56,7 @@ def register(subparsers) -> None:
         "--cluster-radius", type=float, default=0.01, help="points closer than this are one part [m]"
     )
     parser.add_argument("--min-points", type=int, default=20, help="smallest part, in voxels (default 20)")
-    parser.add_argument("--seed", type=int, default=0, help="RANSAC / sampling seed (default 0)")
+    parser.add_argument("--seed", type=_args.seed, default=0, help="RANSAC / sampling seed (default 0)")
     parser.add_argument(
         "--record", type=Path, metavar="PATH.rrd", help="also write a rerun recording of the segmentation"
     )

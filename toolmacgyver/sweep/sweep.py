@@ -74,16 +74,9 @@ def read_runs(path: Path) -> dict[str, dict[str, Any]]:
 
 def prepare_out(out_dir: Path) -> Path:
     """``out_dir`` made if needed; an :class:`InputError` when it is a file or cannot be made."""
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"--out {out_dir} is a file; give a folder (made if it does not exist)")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise InputError(f"--out {out_dir}: cannot make the folder ({error.strerror})") from None
-    if not os.access(out_dir, os.W_OK):
-        raise InputError(f"--out {out_dir}: the folder is not writable")
-    return out_dir
+    from ..commands._args import output_folder
+
+    return output_folder(out_dir, "--out")
 
 
 def check_timeout(timeout: float | None) -> None:

@@ -71,10 +71,15 @@ def check_units(extents_m: np.ndarray, units: str, source: str) -> None:
         (u for u, s in UNIT_SCALE.items() if low <= raw * s <= high and u != units),
         key=lambda u: abs(np.log(raw * UNIT_SCALE[u] / _TYPICAL_EXTENT)),
     )
-    hint = f"; as {better[0]!r} it would be {raw * UNIT_SCALE[better[0]]:.3g} m (pass units={better[0]!r})"
+    # (a cloud that is implausible in every unit, 5 km or 5 um across, has no better one to suggest)
+    hint = (
+        f"; as {better[0]!r} it would be {raw * UNIT_SCALE[better[0]]:.3g} m (pass units={better[0]!r})"
+        if better
+        else ""
+    )
     warnings.warn(
         f"{source}: largest side is {largest:.4g} m when read as {units!r}, outside the plausible "
-        f"{low}-{high} m" + (hint if better else ""),
+        f"{low}-{high} m" + hint,
         UnitsWarning,
         stacklevel=3,
     )
@@ -82,6 +87,10 @@ def check_units(extents_m: np.ndarray, units: str, source: str) -> None:
 
 def _existing(path: str | Path, valid: tuple[str, ...], what: str) -> tuple[Path, str]:
     path = Path(path)
+    if path.is_dir():
+        raise InputError(
+            f"cannot read {what} file {str(path)!r}: it is a folder; give a file ({', '.join(valid)})"
+        )
     extension = path.suffix.lower()
     if extension not in valid:
         raise InputError(

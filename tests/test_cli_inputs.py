@@ -1,0 +1,62 @@
+"""Mistakes on the command line: one line naming what was wrong and what would be valid, exit status 2."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from toolmacgyver.cli import main
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["fit", "cloud.xyz"],
+        ["segment", "cloud.xyz"],
+        ["build", "hammer"],
+        ["rank", "--reference", "hammer", "--parts", "a.xyz", "b.xyz"],
+    ],
+)
+def test_a_negative_seed_is_refused_by_every_command(command, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main([*command, "--seed", "-1"])
+    assert exited.value.code == 2
+    assert "--seed: -1 is negative; give a seed >= 0" in _one_line_error(capsys)
+
+
+def test_an_unknown_command_is_one_line(capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(["bogus"])
+    assert exited.value.code == 2
+    assert "invalid choice: 'bogus'" in _one_line_error(capsys)
+
+
+def test_a_folder_given_as_a_cloud_is_named_as_a_folder(tmp_path, capsys):
+    assert main(["fit", str(tmp_path)]) == 2
+    assert "it is a folder" in _one_line_error(capsys)
+
+
+@pytest.mark.parametrize("size", [5e3, 5e-6])  # a 5 km and a 5 um cloud: implausible in every unit
+def test_a_cloud_implausible_in_every_unit_is_warned_about_not_a_crash(tmp_path, capsys, size):
+    path = tmp_path / "cloud.xyz"
+    np.savetxt(path, np.random.default_rng(0).normal(size=(400, 3)) * size)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["fit", str(path), "--json"]) == 0
+    assert any("outside the plausible" in str(w.message) for w in caught)
+
+
+@pytest.mark.parametrize("kind", ["file", "inside a file"])
+def test_build_refuses_an_output_folder_it_cannot_use(tmp_path, capsys, kind):
+    existing = tmp_path / "afile"
+    existing.write_text("")
+    out = existing if kind == "file" else existing / "sub"
+    assert main(["build", "hammer", "--out", str(out), "--no-record"]) == 2
+    assert "--out" in _one_line_error(capsys)
