@@ -60,3 +60,18 @@ def test_build_refuses_an_output_folder_it_cannot_use(tmp_path, capsys, kind):
     out = existing if kind == "file" else existing / "sub"
     assert main(["build", "hammer", "--out", str(out), "--no-record"]) == 2
     assert "--out" in _one_line_error(capsys)
+
+
+def test_fit_samples_a_mesh_on_its_surface_as_rank_does(tmp_path, capsys):
+    """An 8-vertex box was refused (too few points); sampled, it fits at its own size."""
+    import json
+
+    import trimesh
+
+    path = tmp_path / "box.stl"
+    trimesh.creation.box((0.04, 0.10, 0.02)).export(path)
+    assert main(["fit", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "sampled on its surface" in captured.err
+    scales = sorted(json.loads(captured.out)["scales"])
+    np.testing.assert_allclose(scales, [0.01, 0.02, 0.05], rtol=0.1)  # half extents, within 10%

@@ -1,17 +1,22 @@
 """``toolmacgyver fit CLOUD_FILE``: fit a 13-parameter superquadric to a point cloud (paper section V.A).
 
-The file (PLY, XYZ/CSV, NPY, or a mesh's vertices) is read with :func:`toolmacgyver.tools.load_points` and
-fitted by :func:`toolmacgyver.superquadric.fit`. ``--json`` prints one object with the scales, exponents,
-taper, rotation (``quat_wxyz`` and ``euler_zyx``), translation, residuals and status; lengths in metres.
+The file (PLY, XYZ/CSV, NPY, or a mesh, sampled on its surface) is read with
+:func:`toolmacgyver.tools.load_surface_points` and fitted by :func:`toolmacgyver.superquadric.fit`.
+``--json`` prints one object with the scales, exponents, taper, rotation (``quat_wxyz`` and ``euler_zyx``),
+translation, residuals and status; lengths in metres.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from . import _args
+
+#: Points sampled on a mesh's surface before fitting (as ``rank`` samples its parts).
+MESH_SAMPLES = 2000
 
 
 def register(subparsers) -> None:
@@ -81,10 +86,19 @@ def _human(record: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..superquadric import fit
-    from ..tools import load_points
+    import numpy as np
 
-    points = load_points(Path(args.cloud), units=args.units)
+    from ..superquadric import fit
+    from ..tools import load_surface_points
+
+    points, sampled = load_surface_points(
+        Path(args.cloud), units=args.units, n=MESH_SAMPLES, rng=np.random.default_rng(args.seed)
+    )
+    if sampled:
+        print(
+            f"note: {args.cloud} is a mesh: fitting {len(points)} points sampled on its surface",
+            file=sys.stderr,
+        )
     result = fit(points, rng=args.seed)
     if args.record is not None:
         from ..viz import record_fit

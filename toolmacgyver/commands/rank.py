@@ -139,21 +139,9 @@ def reference_components(reference: str, *, units: str, m: int, rng) -> tuple[st
 
 def part_points(path: Path, *, units: str, rng):
     """(k, 3) points [m] of one part file: a point cloud as is, a mesh sampled on its surface."""
-    import numpy as np
+    from ..tools import load_surface_points
 
-    from ..errors import InputError
-    from ..tools import MESH_EXTENSIONS, load_mesh, load_points
-
-    suffix = path.suffix.lower()
-    if suffix in MESH_EXTENSIONS:
-        try:
-            mesh = load_mesh(path, units=units)
-        except InputError:
-            if suffix != ".ply":
-                raise
-            return load_points(path, units=units)  # a PLY point cloud (no faces)
-        return _surface_points(mesh, np.arange(len(mesh.faces)), POINTS_PER_SURFACE, rng)
-    return load_points(path, units=units)
+    return load_surface_points(path, units=units, n=POINTS_PER_SURFACE, rng=rng)[0]
 
 
 def build_ranking(args: argparse.Namespace):

@@ -23,3 +23,4 @@ from .loading import UnitsWarning as UnitsWarning
 from .loading import load_labelled_points as load_labelled_points
 from .loading import load_mesh as load_mesh
 from .loading import load_points as load_points
+from .loading import load_surface_points as load_surface_points

@@ -350,3 +350,23 @@ def load_mesh(path: str | Path, *, units: Units = "m") -> trimesh.Trimesh:
         mesh.apply_scale(scale)
     check_units(mesh.extents, units, str(path))
     return mesh
+
+
+def load_surface_points(
+    path: str | Path, *, units: Units = "m", n: int = 2000, rng: np.random.Generator
+) -> tuple[np.ndarray, bool]:
+    """Points (k, 3) [m] of a part file and whether they were sampled: a mesh (with faces) gives ``n``
+    points uniformly by area on its surface, as a scan of it would (its vertices alone say little: a box has
+    8); a point cloud (including a PLY without faces) is read as it is."""
+    from .library import sample_faces  # the library imports this module
+
+    path = Path(path)
+    if path.suffix.lower() in MESH_EXTENSIONS:
+        try:
+            mesh = load_mesh(path, units=units)
+        except InputError:
+            if path.suffix.lower() != ".ply":
+                raise
+        else:
+            return sample_faces(mesh, np.arange(len(mesh.faces)), n, rng), True
+    return load_points(path, units=units), False
