@@ -75,3 +75,37 @@ def test_fit_samples_a_mesh_on_its_surface_as_rank_does(tmp_path, capsys):
     assert "sampled on its surface" in captured.err
     scales = sorted(json.loads(captured.out)["scales"])
     np.testing.assert_allclose(scales, [0.01, 0.02, 0.05], rtol=0.1)  # half extents, within 10%
+
+
+@pytest.mark.parametrize(
+    ("backend", "message"), [("bogus", "is not a MuJoCo backend"), ("off", "disables rendering")]
+)
+@pytest.mark.parametrize("command", [["build", "hammer"], ["sweep", "hammer", "--seeds", "0"]])
+def test_a_build_that_cannot_render_says_so_before_it_starts(
+    tmp_path, capsys, monkeypatch, backend, message, command
+):
+    monkeypatch.setenv("MUJOCO_GL", backend)
+    assert main([*command, "--out", str(tmp_path / "out")]) == 2
+    err = _one_line_error(capsys)
+    assert message in err and "fix:" in err
+
+
+def test_osmesa_without_its_library_is_one_line_recommending_egl(tmp_path):
+    import ctypes.util
+    import subprocess
+    import sys
+
+    if ctypes.util.find_library("OSMesa"):
+        pytest.skip("this machine has OSMesa")
+    done = subprocess.run(
+        [sys.executable, "-m", "toolmacgyver", "build", "hammer", "--no-record", "--out", str(tmp_path)],
+        env={**__import__("os").environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 2
+    err = done.stderr.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "MUJOCO_GL=osmesa failed" in err and "use MUJOCO_GL=egl" in err

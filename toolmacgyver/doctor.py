@@ -7,7 +7,10 @@ with Sawyer that loads, steps and moves its first joint. One rendered frame land
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
+import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -98,27 +101,70 @@ def check_rendering() -> Check:
             )
         if backend.lower() in ("disable", "disabled", "off", "false", "0"):
             return "fail", f"MUJOCO_GL={backend} disables rendering", "unset MUJOCO_GL or set MUJOCO_GL=egl"
-        try:
-            import mujoco
-
-            model = mujoco.MjModel.from_xml_string(
-                '<mujoco><worldbody><light pos="0 0 2"/><geom type="sphere" size=".1"/></worldbody></mujoco>'
-            )
-            data = mujoco.MjData(model)
-            mujoco.mj_forward(model, data)
-            rgb, depth = _render(model, data, camera=-1, width=64, height=48)
-        except Exception as error:  # any backend failure is this check's result, reported with its cause
+        failure = None
+        with _half_made_contexts_kept_quiet():
+            try:
+                rgb, depth = _render_probe()
+            except Exception as error:  # any backend failure is this check's result, reported with its cause
+                failure = f"{type(error).__name__}: {error}"
+        if failure is not None:
             return (
                 "fail",
-                f"offscreen rendering with MUJOCO_GL={backend} failed: {type(error).__name__}: {error}",
-                "on a machine without a display use MUJOCO_GL=egl (Mesa's llvmpipe works without a GPU; "
-                "Debian packages libegl1 libegl-mesa0 libgl1-mesa-dri) or MUJOCO_GL=osmesa",
+                f"offscreen rendering with MUJOCO_GL={backend} failed: {failure}",
+                _rendering_fix(backend),
             )
         if np.ptp(rgb) <= BLANK_IMAGE_SPREAD or not np.isfinite(depth).all():
             return "fail", "offscreen rendering produced a blank image", "check the OpenGL drivers (Mesa)"
         return "ok", f"MUJOCO_GL={backend}, a 64x48 RGB and depth frame rendered", ""
 
     return _timed("offscreen rendering", run)
+
+
+def _render_probe() -> tuple[np.ndarray, np.ndarray]:
+    """A 64x48 RGB and depth frame of a lit sphere: offscreen rendering works if this does."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><light pos="0 0 2"/><geom type="sphere" size=".1"/></worldbody></mujoco>'
+    )
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return _render(model, data, camera=-1, width=64, height=48)
+
+
+@contextlib.contextmanager
+def _half_made_contexts_kept_quiet():
+    """A GL context whose creation failed (OSMesa without its library) raises again when it is collected
+    ("Exception ignored in GLContext.__del__", a traceback on stderr): collect it here, silently; the
+    failure itself is the check's result."""
+    previous = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None
+    try:
+        yield
+    finally:
+        gc.collect()
+        sys.unraisablehook = previous
+
+
+def _rendering_fix(backend: str) -> str:
+    """What to do when offscreen rendering with ``backend`` failed (never the backend that just failed)."""
+    egl = (
+        "MUJOCO_GL=egl (Mesa's llvmpipe works without a GPU; Debian packages libegl1 libegl-mesa0 "
+        "libgl1-mesa-dri)"
+    )
+    if backend.lower() == "egl":
+        return f"install EGL for {egl}, or use MUJOCO_GL=osmesa with libosmesa6 installed"
+    return f"on a machine without a display use {egl}"
+
+
+def require_rendering() -> None:
+    """Raise :class:`~toolmacgyver.errors.EnvironmentProblem` with the fix when offscreen rendering does not
+    work (a build cannot perceive without it): the check ``toolmacgyver doctor`` makes, before a build starts."""
+    from .errors import EnvironmentProblem
+
+    check = check_rendering()
+    if not check.ok:
+        raise EnvironmentProblem(f"{check.detail}; fix: {check.fix}" if check.fix else check.detail)
 
 
 def _render(model, data, *, camera, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:

@@ -73,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
     if args.max_attempts is not None and args.max_attempts < 1:
         raise InputError(f"--max-attempts must be at least 1, got {args.max_attempts}")
     spec = load_scenario(args.scenario)
+    from ..doctor import require_rendering
+
+    require_rendering()  # the cameras are the build's first step: say now, in one line, if they cannot work
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = _args.output_folder(
         args.out or Path("logs") / f"{spec.name}-{args.robot.lower()}-{args.attachments}-{stamp}"

@@ -89,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
         max_attempts=args.max_attempts,
         record=args.record,
     )
+    from ..doctor import require_rendering
+
+    require_rendering()  # else every build would fail the same way, one error line each
     if args.ray is not None:
         from ..sweep.ray_backend import import_ray
 
