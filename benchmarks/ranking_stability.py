@@ -82,6 +82,19 @@ def report(scenario: str, ranked: dict[int, list], seconds: list[float]) -> bool
     for k in range(1, TOP):
         same = sum(top[:k] == modal[:k] for top in tops.values())
         print(f"   its first {k}: at {same}/{len(tops)} seeds ({100 * same / len(tops):.0f}%)")
+    parts_only = Counter(tuple(label.split("/")[0] for label in top) for top in tops.values())
+    order, agree = parts_only.most_common(1)[0]
+    print(
+        f"   top-{TOP} by parts alone (whichever magnets): {' > '.join(order)} at {agree}/{len(tops)} seeds "
+        f"({100 * agree / len(tops):.0f}%)"
+    )
+    for name in modal:
+        if name in values:
+            v = np.asarray(values[name])
+            print(
+                f"   {name}: e_const median {np.median(v):.2f}, 5-95% {np.percentile(v, 5):.2f}-"
+                f"{np.percentile(v, 95):.2f}, max {v.max():.2f}"
+            )
     for seed, top in tops.items():
         if top != modal:
             print(f"     seed {seed}: {' > '.join(top)}")
