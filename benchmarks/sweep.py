@@ -1,12 +1,14 @@
 """Sweep speed-up: the same builds on 1 and 2 local worker processes and on a local Ray instance.
 
-Each configuration runs the same N builds (by default the hammer, Panda, known attachments, seeds 0-3:
-full builds, no recordings) into a fresh folder; the wall time of the whole sweep is timed, including
-starting the workers (or Ray). Printed: each build's own time, the wall time per configuration (median
-over the repeats) and the speed-up against 1 worker in the same run, beside the best a 2-worker schedule
-of those builds could do (the longest build or half the sum, whichever is longer).
+Each configuration runs the same N builds (by default the hammer, Panda, known attachments, seeds 0, 1, 3
+and 4: full builds, no recordings, each the paper's two-attempt build, so of about equal work and the ratio
+measures the parallel speed-up rather than the luck of the schedule; ``--seeds 0-3`` includes seed 2, whose
+8 attempts take as long as the other three builds together) into a fresh folder; the wall time of the whole
+sweep is timed, including starting the workers (or Ray). Printed: each build's own time, the wall time per
+configuration (median over the repeats) and the speed-up against 1 worker in the same run, beside the best
+a 2-worker pool could do with those builds in that order (each taken by the first free worker, no overhead).
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/sweep.py [--quick] [--repeats R] [--seeds 0-3]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/sweep.py [--quick] [--repeats R] [--seeds 0,1,3,4]
                                                       [--scenario hammer] [--robot Panda] [--no-ray]
 
 ``--quick``: one repeat of builds cut to one attempt each. The issue's target: 2 workers at least 1.7x
@@ -46,7 +48,7 @@ def main() -> None:
     )
     parser.add_argument("--quick", action="store_true", help="one repeat, one attempt per build")
     parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("--seeds", default="0-3")
+    parser.add_argument("--seeds", default="0,1,3,4")
     parser.add_argument("--scenario", default="hammer")
     parser.add_argument("--robot", default="Panda")
     parser.add_argument("--no-ray", action="store_true", help="skip the Ray configuration")
@@ -83,13 +85,19 @@ def main() -> None:
             elif signature != reference:
                 print(f"  note: {name} gave other outcomes than the first configuration")
     print("builds [s]: " + ", ".join(f"{s:.1f}" for s in build_seconds) + " (1 worker, first repeat)")
-    ideal = sum(build_seconds) / max(sum(build_seconds) / 2, max(build_seconds))
+    # the best a 2-worker pool can do with these builds taken in order (each to the first free worker)
+    free = [0.0, 0.0]
+    for seconds in build_seconds:
+        free[free.index(min(free))] += seconds
+    ideal = sum(build_seconds) / max(free)
     base = statistics.median(walls["1 worker"])
     print("| configuration | wall s (median) | speed-up vs 1 worker |\n|---|---|---|")
     for name, _, _ in configs:
         wall = statistics.median(walls[name])
         print(f"| {name} | {wall:.1f} | {base / wall:.2f}x |")
-    print(f"\nbest possible with 2 workers for these builds: {ideal:.2f}x; target: 2 workers >= 1.7x")
+    print(
+        f"\nbest possible with 2 workers for these builds in this order: {ideal:.2f}x; target: 2 workers >= 1.7x"
+    )
 
 
 if __name__ == "__main__":
