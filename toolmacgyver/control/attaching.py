@@ -268,7 +268,8 @@ def plan_pick_for_attach(
         plan = plan_grasp(env, held_part, near=near, current=arm.site_pose)
         first = first or plan
         if not plan.ok:
-            return plan  # the part's width does not depend on where along it the hand is
+            # judged at the middle: a part narrower elsewhere (a neck, a lip) is not yet taken there
+            return plan
         for pose, approach in plan.options:
             if any(max(pose.distance(p)) < SAME_GRASP_TOL for p in seen):
                 continue  # a station clipped to the end of the part gives the grasp of the one before
