@@ -473,6 +473,9 @@ def test_a_terminated_sweep_ends_its_workers(tmp_path):
     assert (
         not (tmp_path / "runs.jsonl").read_text().strip()
     )  # the build in flight is not recorded: a re-run does it
+    assert (
+        json.loads((tmp_path / "summary.json").read_text())["finished"] == 0
+    )  # the summary is written anyway
 
 
 def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(tmp_path):

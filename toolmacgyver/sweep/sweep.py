@@ -153,10 +153,18 @@ def run_sweep(
                 if on_progress is not None:
                     on_progress(Progress(record, done, len(cases), skipped, time.perf_counter() - started))
 
-            backend.run(todo, on_record)
+            try:
+                backend.run(todo, on_record)
+            finally:  # stopped (Ctrl-C, kill) or not, the summary holds every build that finished
+                records, rows = _write_summary(cases, latest, summary_path)
+    else:
+        records, rows = _write_summary(cases, latest, summary_path)
+    return SweepResult(records, rows, len(todo), skipped, runs_path, summary_path)
 
-    records = [latest[k] for k in keys if k in latest]
+
+def _write_summary(cases: Sequence[SweepCase], latest: dict[str, dict[str, Any]], path: Path):
+    records = [latest[c.key] for c in cases if c.key in latest]
     rows = summarise(records)
     summary = {"builds": len(cases), "finished": sum(r["status"] == "done" for r in records), "rows": rows}
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
-    return SweepResult(records, rows, len(todo), skipped, runs_path, summary_path)
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    return records, rows
