@@ -111,6 +111,19 @@ class Attempt:
     seconds: dict[str, float] = field(default_factory=dict)
     physical: bool = True
 
+    @classmethod
+    def of(cls, construction, rank: int, plan: int, index: int, **fields) -> Attempt:
+        """A not-yet-successful attempt at ``construction`` (a ranked Construction); ``fields`` as above."""
+        fields = {"attachment": {}, "success": False, "reason": "", **fields}
+        return cls(
+            index=index,
+            construction=tuple(construction.parts),
+            rank=rank,
+            plan=plan,
+            e_const=construction.e_const,
+            **fields,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         record = asdict(self)
         record["construction"] = list(self.construction)
@@ -463,16 +476,7 @@ def _attempt(
 
     started = time.perf_counter()
     handle, head = construction.parts[0], construction.parts[1]
-    attempt = Attempt(
-        index=index,
-        construction=tuple(construction.parts),
-        rank=rank,
-        plan=plan_index,
-        e_const=construction.e_const,
-        attachment={},
-        success=False,
-        reason="",
-    )
+    attempt = Attempt.of(construction, rank, plan_index, index)
     _reset_scene(env, options.seed)
     arm = Arm(env)  # an Arm keeps the controller's last command: a fresh one after each reset
     attempt.seconds["reset"] = round(time.perf_counter() - started, 3)
@@ -546,19 +550,17 @@ def _plan_attempt(
     )
     if grasp.ok:
         return grasp, None
-    refusal = Attempt(
-        index=index,
-        construction=tuple(construction.parts),
-        rank=rank,
-        plan=plan_index,
-        e_const=construction.e_const,
+    refusal = Attempt.of(
+        construction,
+        rank,
+        plan_index,
+        index,
         attachment={
             "held_part": handle,
             "target_part": construction.parts[1],
             **held.describe(),
             **target.describe(),
         },
-        success=False,
         reason=f"plan: {grasp.reason}",
         seconds={"plan": round(time.perf_counter() - started, 3)},
         physical=False,
