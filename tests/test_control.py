@@ -131,6 +131,58 @@ def test_ik_reaches_random_reachable_targets(env):
     assert reached >= 10
 
 
+#: The chain model's forward kinematics equal the full model's to within this [m] and [1] (rotation entries).
+CHAIN_FK_TOL = 1e-9
+
+
+def test_ik_chain_model_has_the_full_models_kinematics(env):
+    """The solver's chain model holds only the arm's joints, and puts the site where the full model does."""
+    import mujoco
+
+    model = env.sim.model._model
+    ik = env.robots[0].composite_controller.ik
+    assert ik.kinematics.nv == len(ik.joints) < model.nv
+    data = mujoco.MjData(model)
+    site = model.site(ik.site).id
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q = rng.uniform(ik.lower, ik.upper)
+        data.qpos[:] = model.qpos0
+        data.qpos[ik.qpos_indices] = q
+        mujoco.mj_kinematics(model, data)
+        pose = ik.forward(q)
+        assert np.abs(pose.position - data.site_xpos[site]).max() <= CHAIN_FK_TOL
+        assert np.abs(pose.rotation - data.site_xmat[site].reshape(3, 3)).max() <= CHAIN_FK_TOL
+
+
+def test_ik_chain_model_refuses_what_it_cannot_copy():
+    import mujoco
+
+    from toolmacgyver.control.ik import kinematic_chain
+
+    model = mujoco.MjModel.from_xml_string(
+        """<mujoco><worldbody>
+             <body name="float"><freejoint name="free"/><geom size="0.1"/>
+               <body name="link" pos="0 0 0.2"><joint name="hinge" axis="0 0 1"/><geom size="0.1"/>
+                 <site name="tip" pos="0.1 0 0"/></body></body>
+             <body name="other"><joint name="elsewhere" axis="0 0 1"/><geom size="0.1"/></body>
+           </worldbody></mujoco>"""
+    )
+    with pytest.raises(InputError, match=r"'free' .* is not a hinge or slide"):
+        kinematic_chain(model, "tip")
+    with pytest.raises(InputError, match="no site 'nope'"):
+        kinematic_chain(model, "nope")
+    fixed = mujoco.MjModel.from_xml_string(
+        """<mujoco><worldbody>
+             <body name="link" pos="0 0 0.2"><joint name="hinge" axis="0 0 1"/><geom size="0.1"/>
+               <site name="tip" pos="0.1 0 0"/></body>
+             <body name="other"><joint name="elsewhere" axis="0 0 1"/><geom size="0.1"/></body>
+           </worldbody></mujoco>"""
+    )
+    with pytest.raises(InputError, match="joint 'elsewhere' does not move site 'tip'"):
+        ArmIK(fixed, ["elsewhere"], "tip")
+
+
 def test_ik_reports_an_unreachable_target_as_not_converged(env):
     controller = env.robots[0].composite_controller
     ik = controller.ik

@@ -1,14 +1,15 @@
 """Inverse kinematics of one arm with mink: a site (the gripper's grip site) to a world pose.
 
-The solver works on the environment's own MuJoCo model, in a private ``MjData`` (mink's ``Configuration``),
-so nothing it does touches the running simulation. Every degree of freedom that is not an arm joint (fingers,
-free parts, fixtures) is frozen at the model's ``qpos0``; the arm's redundancy is resolved by a weak posture
-task towards a rest posture. "Did not converge" is a result (:class:`IKResult`), never an exception.
+The solver works on a kinematic copy of the environment's model: the chain of bodies and joints from the
+world to the site, nothing else (:func:`kinematic_chain`), in its own ``MjData`` (mink's ``Configuration``),
+so nothing it does touches the running simulation and its QP has the arm's few degrees of freedom rather than
+the scene's hundreds (every free part and bean is 6 more). A joint of the chain that is not an arm joint is
+frozen at the model's ``qpos0``; the arm's redundancy is resolved by a weak posture task towards a rest
+posture. "Did not converge" is a result (:class:`IKResult`), never an exception.
 """
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -122,11 +123,6 @@ class ArmIK:
         rest: ArrayLike | None = None,
         options: IKOptions | None = None,
     ):
-        if model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP:
-            # The solver's own data starts with every ``init`` tree asleep and MuJoCo refuses constraints on
-            # sleeping geoms; the IK only evaluates kinematics, so it works on a copy with sleeping off.
-            model = copy.copy(model)
-            model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         self.model = model
         self.options = options or IKOptions()
         self.joints = tuple(joints)
@@ -146,16 +142,30 @@ class ArmIK:
         self.site = site
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site) < 0:
             raise InputError(f"ArmIK: no site {site!r} in the model")
-        self._site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        # Indices into the environment's model (what callers read the measured joints with) ...
         self.qpos_indices = np.array([model.jnt_qposadr[j] for j in ids], dtype=int)
         self.dof_indices = np.array([model.jnt_dofadr[j] for j in ids], dtype=int)
         self.lower = np.where(model.jnt_limited[ids], model.jnt_range[ids, 0], -np.inf)
         self.upper = np.where(model.jnt_limited[ids], model.jnt_range[ids, 1], np.inf)
-        self._q0 = model.qpos0.copy()
-        self.rest = self._arm_vector(rest, "rest") if rest is not None else self._q0[self.qpos_indices].copy()
+        rest_q = self._arm_vector(rest, "rest") if rest is not None else model.qpos0[self.qpos_indices]
+        self.rest = np.array(rest_q, dtype=float)
+
+        # ... and into the chain model the solver works on.
+        self.kinematics = kinematic_chain(model, site)
+        chain = self.kinematics
+        self._site_id = mujoco.mj_name2id(chain, mujoco.mjtObj.mjOBJ_SITE, site)
+        chain_ids = []
+        for name in self.joints:
+            jid = mujoco.mj_name2id(chain, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if jid < 0:
+                raise InputError(f"ArmIK: joint {name!r} does not move site {site!r}")
+            chain_ids.append(jid)
+        self._chain_qpos = np.array([chain.jnt_qposadr[j] for j in chain_ids], dtype=int)
+        chain_dofs = {int(chain.jnt_dofadr[j]) for j in chain_ids}
+        self._q0 = chain.qpos0.copy()
 
         opts = self.options
-        self.configuration = mink.Configuration(model, self._q0)
+        self.configuration = mink.Configuration(chain, self._q0)
         self._frame_task = mink.FrameTask(
             site,
             "site",
@@ -163,15 +173,15 @@ class ArmIK:
             orientation_cost=opts.orientation_cost,
             lm_damping=opts.lm_damping,
         )
-        posture_cost = np.zeros(model.nv)
-        posture_cost[self.dof_indices] = opts.posture_cost
-        self._posture_task = mink.PostureTask(model, cost=posture_cost)
+        posture_cost = np.zeros(chain.nv)
+        posture_cost[sorted(chain_dofs)] = opts.posture_cost
+        self._posture_task = mink.PostureTask(chain, cost=posture_cost)
         target = self._q0.copy()
-        target[self.qpos_indices] = self.rest
+        target[self._chain_qpos] = self.rest
         self._posture_task.set_target(target)
-        frozen = sorted(set(range(model.nv)) - {int(i) for i in self.dof_indices})
-        self._constraints = [mink.DofFreezingTask(model, dof_indices=frozen)] if frozen else []
-        self._limits: list = [mink.ConfigurationLimit(model)]
+        frozen = sorted(set(range(chain.nv)) - chain_dofs)
+        self._constraints = [mink.DofFreezingTask(chain, dof_indices=frozen)] if frozen else []
+        self._limits: list = [mink.ConfigurationLimit(chain)]
         self._velocity_limits: dict[float, mink.VelocityLimit] = {}
 
     def _arm_vector(self, value: ArrayLike, what: str) -> np.ndarray:
@@ -192,7 +202,7 @@ class ArmIK:
 
     def _set(self, q_arm: np.ndarray) -> None:
         full = self._q0.copy()
-        full[self.qpos_indices] = np.clip(q_arm, self.lower, self.upper)
+        full[self._chain_qpos] = np.clip(q_arm, self.lower, self.upper)
         self.configuration.update(full)
 
     def _site_pose(self) -> Pose:
@@ -291,7 +301,7 @@ class ArmIK:
             self.configuration.integrate_inplace(velocity, dt)
             iterations += 1
             position_error, angle = self._errors(target)
-        q = self.configuration.q[self.qpos_indices].copy()
+        q = self.configuration.q[self._chain_qpos].copy()
         q.setflags(write=False)
         if not converged and not message:
             message = f"not within tolerance after {iterations} iterations"
@@ -306,5 +316,55 @@ class ArmIK:
 
     def _velocity_limit(self, speed: float) -> mink.VelocityLimit:
         if speed not in self._velocity_limits:
-            self._velocity_limits[speed] = mink.VelocityLimit(self.model, {j: speed for j in self.joints})
+            self._velocity_limits[speed] = mink.VelocityLimit(
+                self.kinematics, {j: speed for j in self.joints}
+            )
         return self._velocity_limits[speed]
+
+
+def kinematic_chain(model: mujoco.MjModel, site: str) -> mujoco.MjModel:
+    """A model of only what moves ``site``: the bodies from the world to the site's body, each with its
+    pose relative to its parent, its joints (type, anchor, axis, range, reference) and the site; unit
+    masses, no geoms. Its kinematics equal the full model's for any values of the chain's joints, and an
+    IK on it is as small as the arm."""
+    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    if site_id < 0:
+        raise InputError(f"no site {site!r} in the model")
+    chain, body = [], int(model.site_bodyid[site_id])
+    while body != 0:
+        chain.append(body)
+        body = int(model.body_parentid[body])
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    parent = spec.worldbody
+    kinds = {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)}
+    for body in reversed(chain):
+        new = parent.add_body(
+            name=model.body(body).name or f"body{body}",
+            pos=model.body_pos[body],
+            quat=model.body_quat[body],
+            mass=1.0,
+            inertia=[1e-3, 1e-3, 1e-3],
+            explicitinertial=True,
+        )
+        start, count = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+        for joint in range(start, start + count):
+            if int(model.jnt_type[joint]) not in kinds:
+                raise InputError(
+                    f"ArmIK: joint {model.joint(joint).name!r} between the world and site {site!r} is not a "
+                    "hinge or slide joint; the IK handles fixed-base chains of hinges and slides"
+                )
+            new.add_joint(
+                name=model.joint(joint).name or f"joint{joint}",
+                type=mujoco.mjtJoint(int(model.jnt_type[joint])),
+                pos=model.jnt_pos[joint],
+                axis=model.jnt_axis[joint],
+                range=model.jnt_range[joint],
+                limited=mujoco.mjtLimited.mjLIMITED_TRUE
+                if model.jnt_limited[joint]
+                else mujoco.mjtLimited.mjLIMITED_FALSE,
+                ref=float(model.qpos0[model.jnt_qposadr[joint]]),
+            )
+        parent = new
+    parent.add_site(name=site, pos=model.site_pos[site_id], quat=model.site_quat[site_id])
+    return spec.compile()
