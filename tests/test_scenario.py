@@ -453,10 +453,11 @@ def test_scenarios_command_lists_and_shows(capsys):
     assert all(name in listing for name in NAMES)
     assert cli_main(["scenarios", str(SCENARIO_DIR / "hammer.toml")]) == 0
     shown = capsys.readouterr().out
-    assert "composite" in shown and shown.rstrip().endswith("valid")
+    assert "composite" in shown and shown.rstrip().endswith("valid; every part within reach of Panda, Sawyer")
     assert cli_main(["scenarios", "spoon", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["valid"] and [p["id"] for p in out["scenario"]["parts"]] == ["A", "B", "C", "D"]
+    assert out["robots"] == ["Panda", "Sawyer"]
 
 
 def test_scenarios_command_reports_an_invalid_file_in_one_line(tmp_path, capsys):
@@ -476,3 +477,129 @@ def test_the_readme_example_is_a_valid_spec(tmp_path):
     (tmp_path / "two_sticks.toml").write_text(example)
     spec = load_scenario(tmp_path / "two_sticks.toml")
     assert spec.part_ids == ("A", "B") and spec.fixture.type == "lettuce" and spec.camera == CameraSpec()
+
+
+# -- what `build` needs beyond the file's structure ---------------------------------------------------------
+def test_a_grasp_component_the_reference_lacks_is_refused(tmp_path):
+    path = _variant(tmp_path, "grasp_component = 0", "grasp_component = 5")
+    _expect(path, "scenario.grasp_component", "got 5; the reference tool has 2 components", "0 to 1")
+
+
+def test_an_unknown_library_tool_is_refused_with_a_suggestion(tmp_path):
+    path = _variant(tmp_path, 'reference_tool = "hammer"', 'reference_tool = "hamer"')
+    _expect(path, "scenario.reference_tool", "no tool 'hamer'", "did you mean 'hammer'", "spatula")
+
+
+@pytest.mark.parametrize(
+    ("params", "fragment"),
+    [("{ bogus = 1.0 }", "no parameter 'bogus'"), ("{ handle_length = -1.0 }", "handle_length")],
+)
+def test_bad_reference_params_are_refused(tmp_path, params, fragment):
+    path = _variant(
+        tmp_path, 'reference_tool = "hammer"', f'reference_tool = "hammer"\nreference_params = {params}'
+    )
+    _expect(path, "scenario.reference_params", fragment)
+
+
+def test_reference_params_with_a_mesh_reference_are_refused(tmp_path):
+    mesh = tmp_path / "tool.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    path = _variant(
+        tmp_path, 'reference_tool = "hammer"', 'reference_tool = "tool.obj"\nreference_params = { a = 1.0 }'
+    )
+    _expect(path, "scenario.reference_params", "for a mesh reference")
+
+
+def _without_magnets(text: str, keep_poles: str | None = None) -> str:
+    """The spec text with every [[parts.magnets]] block removed, or with every pole set to ``keep_poles``."""
+    if keep_poles is not None:
+        return text.replace('polarity = "N"', f'polarity = "{keep_poles}"').replace(
+            'polarity = "S"', f'polarity = "{keep_poles}"'
+        )
+    kept, skipping = [], False
+    for line in text.splitlines():
+        if line.startswith("[[parts.magnets]]"):
+            skipping = True
+            continue
+        if skipping and (line.startswith("[") or line.startswith("#") or not line.strip()):
+            skipping = False
+        if not skipping:
+            kept.append(line)
+    return "\n".join(kept) + "\n"
+
+
+@pytest.mark.parametrize(("poles", "fragment"), [(None, "no part has a magnet"), ("N", "A: N; B: N")])
+def test_a_scene_in_which_nothing_can_be_joined_is_refused(tmp_path, poles, fragment):
+    path = tmp_path / "nothing_joins.toml"
+    path.write_text(_without_magnets((SCENARIO_DIR / "hammer.toml").read_text(), poles))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert info.value.path == "parts" and "no two parts carry magnets of opposite poles" in message, message
+    assert fragment in message and "allowed: " in message and message.startswith(str(path)), message
+
+
+def test_more_parts_than_a_scene_is_built_with_are_refused():
+    from toolmacgyver.scenario.spec import MAX_PARTS
+
+    spec = load_scenario("hammer")
+    data = spec.to_dict()
+    data["parts"] = [{**data["parts"][0], "id": f"P{i}"} for i in range(MAX_PARTS + 1)]
+    with pytest.raises(ScenarioError, match=f"got {MAX_PARTS + 1} parts.*allowed: 2 to {MAX_PARTS}"):
+        Scenario.from_dict(data)
+
+
+def test_a_part_outside_every_cameras_view_is_refused(tmp_path):
+    # A 3 m table holds the part; the overhead camera (0.95 m above the table, 45 deg) sees about 0.65 m out.
+    text = (SCENARIO_DIR / "hammer.toml").read_text().replace("x = [0.165, 0.185]", "x = [1.165, 1.185]", 1)
+    path = tmp_path / "far.toml"
+    path.write_text(text + "\n[table]\nsize = [3.0, 3.0, 0.05]\n")
+    _expect(
+        path, "parts[0].placement", "outside the view of camera(s) overhead", "fovy_deg", line_has="placement"
+    )
+
+
+def test_a_part_beyond_the_arms_reach_is_refused_by_scenarios_and_build(tmp_path, capsys):
+    """A 1 km table: the robot stands at its edge, 500 m from the parts."""
+    from toolmacgyver.control.workspace import arm_reach, check_reach
+
+    path = tmp_path / "huge_table.toml"
+    path.write_text((SCENARIO_DIR / "hammer.toml").read_text() + "\n[table]\nsize = [1000.0, 1000.0, 0.05]\n")
+    spec = load_scenario(path)  # the file itself is well formed
+    with pytest.raises(ScenarioError) as info:
+        check_reach(spec, "Panda")
+    message = str(info.value)
+    assert info.value.path == "parts[0].placement" and f"at most {arm_reach('Panda').radius:.2f} m" in message
+    assert (
+        message.startswith(f"{path}:") and "placement" in path.read_text().splitlines()[info.value.line - 1]
+    )
+    assert cli_main(["scenarios", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "from the Panda's shoulder" in err
+    assert cli_main(["build", str(path), "--no-record", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "from the Panda's shoulder" in err
+
+
+def test_the_reach_bound_holds_the_arm_and_is_not_vacuous():
+    """No joint configuration puts the hand beyond the bound; a random search gets within 25% of it."""
+    import mujoco
+    import robosuite.models.robots as robots
+
+    from toolmacgyver.control.workspace import GRIPPER_ALLOWANCE, arm_reach
+
+    for name in ("Panda", "Sawyer"):
+        reach = arm_reach(name)
+        model_xml = getattr(robots, name)()
+        model = model_xml.get_model(mode="mujoco")
+        data = mujoco.MjData(model)
+        hand = model.body(model_xml.eef_name["right"]).id
+        rng = np.random.default_rng(11)
+        lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+        farthest = 0.0
+        for _ in range(2000):
+            data.qpos[:] = np.where(model.jnt_limited, rng.uniform(lo, hi), rng.uniform(-np.pi, np.pi))
+            mujoco.mj_kinematics(model, data)
+            farthest = max(farthest, float(np.linalg.norm(data.xpos[hand] - reach.anchor)))
+        assert farthest <= reach.radius - GRIPPER_ALLOWANCE
+        assert farthest >= 0.75 * (reach.radius - GRIPPER_ALLOWANCE)

@@ -231,6 +231,9 @@ def run_build(
     from .scenario import Scenario, load_scenario
 
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    from .control.workspace import check_reach
+
+    check_reach(spec, options.robot)  # a part beyond the arm: say so before minutes of setup
     timings: dict[str, float] = {}
     start = clock = time.perf_counter()
 

@@ -66,6 +66,17 @@ def _list(*, as_json: bool) -> int:
     return 1 if invalid else 0
 
 
+def _check_robots(spec) -> tuple[str, ...]:
+    """Check that each robot with a controller config can reach every part (ScenarioError if not)."""
+    from ..control.controller import available_robots
+    from ..control.workspace import check_reach
+
+    robots = available_robots()
+    for robot in robots:
+        check_reach(spec, robot)
+    return robots
+
+
 def _fmt(values, digits: int = 3) -> str:
     return "[" + ", ".join(f"{v:.{digits}f}" for v in values) + "]"
 
@@ -76,6 +87,7 @@ def _show(spec_arg: str, *, as_json: bool) -> int:
     try:
         path = scenario_path(spec_arg)
         spec = load_scenario(path)
+        robots = _check_robots(spec)
     except ScenarioError as error:
         if not as_json:
             raise
@@ -93,7 +105,14 @@ def _show(spec_arg: str, *, as_json: bool) -> int:
     if as_json:
         print(
             json.dumps(
-                {"path": str(path), "valid": True, "scenario": spec.to_dict(), "derived": derived}, indent=2
+                {
+                    "path": str(path),
+                    "valid": True,
+                    "robots": list(robots),
+                    "scenario": spec.to_dict(),
+                    "derived": derived,
+                },
+                indent=2,
             )
         )
         return 0
@@ -119,5 +138,5 @@ def _show(spec_arg: str, *, as_json: bool) -> int:
         print(f"  {part.id:<5} {part.geometry:<10} {size:<28} {mass:>9}  {magnets or '-'}")
     fixture = spec.fixture
     print(f"  fixture {fixture.type} at {_fmt(fixture.position)}")
-    print("valid")
+    print(f"valid; every part within reach of {', '.join(robots)}")
     return 0

@@ -233,6 +233,15 @@ def controller_config_path(robot: str) -> Path:
     return path
 
 
+def available_robots() -> tuple[str, ...]:
+    """The robosuite robots (their names, e.g. ``"Panda"``) with a shipped ``MINK_ARM_IK`` config, sorted."""
+    from robosuite.robots import ROBOT_CLASS_MAPPING
+
+    by_lower = {name.lower(): name for name in ROBOT_CLASS_MAPPING}
+    stems = (path.stem.removeprefix("mink_ik_") for path in CONTROLLER_DIR.glob("mink_ik_*.json"))
+    return tuple(sorted(by_lower[stem] for stem in stems if stem in by_lower))
+
+
 def load_controller_config(robot: str = "Panda", path: str | Path | None = None) -> dict:
     """robosuite's composite-controller config dict for ``MINK_ARM_IK`` (the file for ``robot``, or ``path``).
 

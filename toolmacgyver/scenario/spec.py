@@ -16,7 +16,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from . import _validate as check
-from ._validate import ScenarioError
+from ._validate import ScenarioError, suggestion
 from ._validate import set_field as _set
 from .magnet import check_magnet_on_surface
 from .parts import MESH_SUFFIXES, PartSpec
@@ -28,6 +28,11 @@ TASKS: tuple[str, ...] = get_args(Task)
 TASK_FIXTURE = {"strike": "nail", "scoop": "bowl", "lift": "lettuce"}
 NAME_PATTERN = r"[a-z0-9_-]+"
 LIBRARY_NAME_PATTERN = r"[a-z0-9_]+"
+#: A mesh reference tool is segmented into this many components (the paper's m = 2).
+MESH_REFERENCE_COMPONENTS = 2
+#: The most parts a scene may hold: the ranking grows with n (n - 1) ordered pairs and robosuite builds the
+#: scene part by part; this release is measured with 4 (the paper's scenes) and refuses more than this.
+MAX_PARTS = 16
 
 
 def _freeze(value: Any, path: str) -> Any:
@@ -121,9 +126,13 @@ class Scenario:
         self._check_parts()
         self._check_fixture()
         self._check_layout()
+        self._check_attachable()
+        self._check_in_view()
 
     def _check_reference(self) -> None:
         ref = check.text(self.reference_tool, "scenario.reference_tool")
+        params = check.table(self.reference_params, "scenario.reference_params")
+        _set(self, "reference_params", _freeze(params, "scenario.reference_params"))
         if "/" in ref or "\\" in ref or "." in ref:
             if not ref.lower().endswith(MESH_SUFFIXES):
                 raise ScenarioError(
@@ -137,13 +146,41 @@ class Scenario:
                     path="scenario.reference_tool",
                     allowed="a mesh path relative to the spec file",
                 )
+            if params:
+                raise ScenarioError(
+                    f"got {sorted(params)} for a mesh reference",
+                    path="scenario.reference_params",
+                    allowed="parameters only with a tools library name (see `toolmacgyver tools`)",
+                )
+            components = MESH_REFERENCE_COMPONENTS
         else:
+            from ..errors import InputError
+            from ..tools import TOOLS, tool_params
+
             check.text(
                 ref, "scenario.reference_tool", pattern=LIBRARY_NAME_PATTERN, allowed="a tools library name"
             )
-        params = check.table(self.reference_params, "scenario.reference_params")
-        _set(self, "reference_params", _freeze(params, "scenario.reference_params"))
-        _set(self, "grasp_component", check.integer(self.grasp_component, "scenario.grasp_component", ge=0))
+            if ref not in TOOLS:
+                raise ScenarioError(
+                    f"no tool {ref!r} in the tools library{suggestion(ref, list(TOOLS))}",
+                    path="scenario.reference_tool",
+                    allowed=", ".join(sorted(TOOLS)) + ", or a mesh path relative to the spec file",
+                )
+            try:
+                tool_params(ref, **params)
+            except InputError as error:
+                raise ScenarioError(
+                    str(error), path="scenario.reference_params", allowed=f"see `toolmacgyver tools {ref}`"
+                ) from None
+            components = len(TOOLS[ref].components)
+        grasp = check.integer(self.grasp_component, "scenario.grasp_component", ge=0)
+        if grasp >= components:
+            raise ScenarioError(
+                f"got {grasp}; the reference tool has {components} components",
+                path="scenario.grasp_component",
+                allowed=f"0 to {components - 1}",
+            )
+        _set(self, "grasp_component", grasp)
 
     def _check_cameras(self) -> None:
         if not isinstance(self.extra_cameras, list | tuple):
@@ -170,6 +207,12 @@ class Scenario:
         if len(self.parts) < 2:
             raise ScenarioError(
                 f"got {len(self.parts)} part(s)", path="parts", allowed="at least 2 [[parts]] (n >= m = 2)"
+            )
+        if len(self.parts) > MAX_PARTS:
+            raise ScenarioError(
+                f"got {len(self.parts)} parts, more than this release builds a scene of",
+                path="parts",
+                allowed=f"2 to {MAX_PARTS} [[parts]]",
             )
         seen: dict[str, int] = {}
         for i, part in enumerate(self.parts):
@@ -223,6 +266,42 @@ class Scenario:
                         f"y {_span(other_lo, other_hi, 1)}",
                         path=f"parts[{i}].placement",
                         allowed="placements whose footprints (bounds over the x, y, yaw ranges) are apart",
+                    )
+
+    def _check_attachable(self) -> None:
+        """Some two parts can be joined: one carries a magnet whose pole is opposite to one on another."""
+        poles = [{magnet.polarity for magnet in part.magnets} for part in self.parts]
+        for i, mine in enumerate(poles):
+            for j, theirs in enumerate(poles):
+                if i != j and any(pole != other for pole in mine for other in theirs):
+                    return
+        carrying = [
+            f"{part.id}: {','.join(sorted(p))}" for part, p in zip(self.parts, poles, strict=True) if p
+        ]
+        raise ScenarioError(
+            "no two parts carry magnets of opposite poles, so no construction can be joined"
+            + (f" (magnets: {'; '.join(carrying)})" if carrying else " (no part has a magnet)"),
+            path="parts",
+            allowed="[[parts.magnets]] with polarity 'N' on one part and 'S' on another",
+        )
+
+    def _check_in_view(self) -> None:
+        """Every part, at every start pose, lies within some camera's view (its circumscribed cone)."""
+        cameras = (self.camera, *self.extra_cameras)
+        top = float(self.table.offset[2])
+        centre = np.asarray(self.table.offset[:2], dtype=float)
+        for i, part in enumerate(self.parts):
+            lo, hi = part.footprint(self.mesh_bounds(part) if part.geometry == "mesh" else None)
+            corners = [np.array([centre[0] + x, centre[1] + y, top]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+            for corner in corners:
+                if not any(_in_view(camera, corner) for camera in cameras):
+                    names = ", ".join(camera.name for camera in cameras)
+                    raise ScenarioError(
+                        f"the part's footprint reaches {_fmt_point(corner)} m, outside the view of camera(s) "
+                        f"{names}",
+                        path=f"parts[{i}].placement",
+                        allowed="placements that the cameras see (move the part or the camera, or widen "
+                        "fovy_deg)",
                     )
 
     # -- access ---------------------------------------------------------------------------------------------
@@ -315,3 +394,19 @@ def _inside_table(lo: np.ndarray, hi: np.ndarray, half: np.ndarray, path: str, w
                 path=f"{path}.{name}" if path.endswith("placement") else path,
                 allowed=f"all of it within {name} [{-half[axis]:.3f}, {half[axis]:.3f}] m (table.size / 2)",
             )
+
+
+def _in_view(camera: CameraSpec, point: np.ndarray) -> bool:
+    """Whether ``point`` (3,) [m, world] is within the cone that circumscribes ``camera``'s image (a point
+    outside it is outside the image at any roll of the camera)."""
+    forward = np.subtract(camera.look_at, camera.position)
+    ray = np.subtract(point, camera.position)
+    cosine = float(forward @ ray / (np.linalg.norm(forward) * np.linalg.norm(ray) + 1e-12))
+    half_diagonal = np.arctan(
+        np.tan(np.radians(camera.fovy_deg) / 2.0) * np.hypot(1.0, camera.width / camera.height)
+    )
+    return cosine >= np.cos(half_diagonal)
+
+
+def _fmt_point(point: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:.3g}" for v in point) + ")"

@@ -15,6 +15,7 @@ from .library import make_tool as make_tool
 from .library import random_tool_params as random_tool_params
 from .library import reference as reference
 from .library import register_tool as register_tool
+from .library import tool_params as tool_params
 from .loading import MESH_EXTENSIONS as MESH_EXTENSIONS
 from .loading import POINT_CLOUD_EXTENSIONS as POINT_CLOUD_EXTENSIONS
 from .loading import UNIT_SCALE as UNIT_SCALE

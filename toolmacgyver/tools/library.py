@@ -220,6 +220,9 @@ class _Registry(Mapping[str, ToolSpec]):
         except KeyError:
             raise InputError(f"unknown tool {name!r}; valid: {', '.join(sorted(self._specs))}") from None
 
+    def __contains__(self, name: object) -> bool:  # Mapping's would call __getitem__, which raises InputError
+        return name in self._specs
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._specs)
 
@@ -247,6 +250,18 @@ def _resolve(spec: ToolSpec, params: Mapping[str, object]) -> dict[str, float]:
     if problem:
         raise InputError(f"{spec.name}: {problem}")
     return values
+
+
+def tool_params(name: str, **params: object) -> dict[str, float]:
+    """All parameter values [m, rad] of tool ``name``: its defaults overridden by ``params``, checked as
+    :func:`make_tool` checks them, without building the mesh.
+
+    Raises
+    ------
+    InputError
+        Unknown tool or parameter (the message lists the valid ones), a value out of range.
+    """
+    return _resolve(TOOLS[name], params)
 
 
 def random_tool_params(name: str, rng: np.random.Generator) -> dict[str, float]:
