@@ -288,6 +288,61 @@ def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
     assert summary["configurations"] == report.ranking.n_configurations
 
 
+#: How long [s] a terminated build may take to save what it finished and exit.
+STOP_WAIT = 60
+#: How long [s] the first attempt of the hammer may take to finish, setup included (~30 s on a quiet machine).
+FIRST_ATTEMPT_WAIT = 600
+
+
+@pytest.mark.slow
+def test_a_build_stopped_by_sigterm_keeps_its_finished_attempts(tmp_path):
+    """``kill`` during the second attempt: a one-line message, exit 143, and the attempt log, the summary and the
+    recording all hold the finished first attempt."""
+    import signal
+    import time
+
+    from toolmacgyver.viz import read_recording, summary_lines
+
+    build = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "toolmacgyver",
+            "build",
+            "hammer",
+            "--max-attempts",
+            "3",
+            "--out",
+            str(tmp_path),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    log, deadline = tmp_path / "attempts.jsonl", time.monotonic() + FIRST_ATTEMPT_WAIT
+    physical: list[dict] = []
+    while not physical and time.monotonic() < deadline and build.poll() is None:
+        lines = log.read_text().splitlines() if log.exists() else []
+        physical = [json.loads(line) for line in lines if json.loads(line)["physical"]]
+        time.sleep(0.2)
+    assert physical, "the first attempt never finished"
+    assert not physical[0]["success"]  # B+C breaks at seed 0, so the build goes on to a second attempt
+    build.send_signal(signal.SIGTERM)
+    _, err = build.communicate(timeout=STOP_WAIT)
+    assert build.returncode == 128 + signal.SIGTERM
+    assert (
+        err.strip().splitlines()[-1] == "toolmacgyver build: stopped by SIGTERM; what had finished is saved"
+    )
+    assert "Traceback" not in err
+    logged = [json.loads(line) for line in log.read_text().splitlines() if json.loads(line)["physical"]]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is True
+    assert [a["construction"] for a in summary["attempts"]] == [a["construction"] for a in logged]
+    assert len(logged) >= 1
+    recorded = "\n".join(summary_lines(read_recording(tmp_path / "recording.rrd")))
+    assert "no attempts recorded" not in recorded and "attempt 1" in recorded, recorded
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
 def test_the_hammer_reproduces_the_paper(tmp_path, robot):

@@ -467,7 +467,7 @@ def test_a_terminated_sweep_ends_its_workers(tmp_path):
     assert worker is not None, "the worker never started its build"
     sweep.send_signal(signal.SIGTERM)
     _, err = sweep.communicate(timeout=30)
-    assert sweep.returncode == 130 and "interrupted" in err
+    assert sweep.returncode == 128 + signal.SIGTERM and "stopped by SIGTERM" in err
     with pytest.raises(ProcessLookupError):
         os.kill(worker, 0)
     assert (

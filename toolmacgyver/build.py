@@ -146,6 +146,8 @@ class BuildReport:
     summary_path: Path
     seconds: dict[str, float]
     planning: list[Attempt] = field(default_factory=list)
+    interrupted: bool = False
+    """The run was stopped (Ctrl-C, SIGTERM) before it ended; the report holds what had finished."""
 
     @property
     def success(self) -> bool:
@@ -186,6 +188,7 @@ class BuildReport:
                 "log": str(self.log_path),
                 "summary": str(self.summary_path),
                 "seconds": self.seconds,
+                "interrupted": self.interrupted,
             }
         )
 
@@ -249,6 +252,29 @@ def run_build(
     log_path, summary_path = options.out_dir / "attempts.jsonl", options.out_dir / "summary.json"
     log_path.write_text("")
     owns_env = env is None
+    ranking = seen = None
+    attempts: list[Attempt] = []
+    planning: list[Attempt] = []
+
+    def report(*, interrupted: bool = False) -> BuildReport:
+        timings["total"] = round(time.perf_counter() - start, 3)
+        done = BuildReport(
+            spec.name,
+            options.robot,
+            options.attachments,
+            options.seed,
+            ranking,
+            seen,
+            attempts,
+            log_path,
+            summary_path,
+            timings,
+            planning,
+            interrupted,
+        )
+        summary_path.write_text(json.dumps(done.summary(), indent=2))
+        return done
+
     env = env if env is not None else make_build_env(spec, options)
     try:
         initial_scene(env, options.seed)
@@ -265,8 +291,6 @@ def run_build(
         limit = options.max_attempts or spec.build.max_attempts * (
             UNKNOWN_ATTEMPTS_FACTOR if options.attachments == "unknown" else 1
         )
-        attempts: list[Attempt] = []
-        planning: list[Attempt] = []
         with log_path.open("a") as log:
             for rank_index, construction in enumerate(ranking):
                 if not math.isfinite(construction.e_const) or len(attempts) >= limit:
@@ -312,22 +336,10 @@ def run_build(
                 if attempts and attempts[-1].success:
                     break
         lap("build_and_test")
-        timings["total"] = round(time.perf_counter() - start, 3)
-        report = BuildReport(
-            spec.name,
-            options.robot,
-            options.attachments,
-            options.seed,
-            ranking,
-            seen,
-            attempts,
-            log_path,
-            summary_path,
-            timings,
-            planning,
-        )
-        summary_path.write_text(json.dumps(report.summary(), indent=2))
-        return report
+        return report()
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM through the CLI: keep what finished, then stop
+        report(interrupted=True)
+        raise
     finally:
         if owns_env:
             env.close()

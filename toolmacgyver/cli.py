@@ -3,7 +3,9 @@
 Each command module defines ``register(subparsers)``, which adds its parser and sets ``run`` as the parser's
 default ``func``. Heavy imports (robosuite, rerun) happen inside ``run``, so ``--help`` stays fast.
 A :class:`~toolmacgyver.errors.ToolMacgyverError` is a user mistake or an environment problem: it is printed
-as one line, without a traceback, and the exit status is 2.
+as one line, without a traceback, and the exit status is 2. ``kill`` (SIGTERM) and a closed terminal (SIGHUP)
+stop a command as Ctrl-C does, so what it has finished is saved (attempt logs, summaries, recordings); the
+exit status is 128 + the signal's number (130 for Ctrl-C).
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from . import __version__
@@ -51,19 +55,45 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the program is, so it unwinds as it does on Ctrl-C."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    raise Terminated(signum)
+
+
+#: Signals that stop a command as Ctrl-C does.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not args.verbose:
         quiet_robosuite()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread
+        previous = {sig: signal.signal(sig, _terminate) for sig in STOP_SIGNALS}
     try:
         status = args.func(args)
     except ToolMacgyverError as error:
         print(f"toolmacgyver {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except Terminated as stop:
+        name = signal.Signals(stop.signum).name
+        print(f"toolmacgyver {args.command}: stopped by {name}; what had finished is saved", file=sys.stderr)
+        return 128 + stop.signum
     except KeyboardInterrupt:
         print(f"toolmacgyver {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return int(status or 0)
 
 

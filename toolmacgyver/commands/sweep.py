@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import signal
 import sys
 from datetime import datetime
 from pathlib import Path
@@ -123,21 +122,16 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    # `kill` or a dropped terminal stops the sweep as Ctrl-C does, ending its workers
-    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    try:
-        result = run_sweep(
-            cases,
-            out,
-            workers=args.workers,
-            ray=args.ray is not None,
-            ray_address=args.ray or None,
-            timeout=args.timeout,
-            on_progress=progress,
-        )
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    # `kill` or a dropped terminal stops the sweep as Ctrl-C does (toolmacgyver.cli), ending its workers
+    result = run_sweep(
+        cases,
+        out,
+        workers=args.workers,
+        ray=args.ray is not None,
+        ray_address=args.ray or None,
+        timeout=args.timeout,
+        on_progress=progress,
+    )
     if result.skipped:
         print(f"sweep: {result.skipped} build(s) already in {result.runs_path}, skipped", file=sys.stderr)
     if args.json:
@@ -153,10 +147,6 @@ def _looks_like_address(text: str) -> bool:
     """A Ray address: ``auto``, ``HOST:PORT`` or ``ray://HOST:PORT`` (anything else after ``--ray`` is taken
     for the first scenario)."""
     return text == "auto" or text.startswith("ray://") or re.fullmatch(r"[\w.-]+:\d+", text) is not None
-
-
-def _stop(signum, frame):
-    raise KeyboardInterrupt  # the pool's cleanup ends its workers; finished builds are in runs.jsonl
 
 
 def _clock(seconds: float) -> str:
