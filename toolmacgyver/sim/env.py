@@ -7,6 +7,30 @@ every subclass of its environments by class name, so ``robosuite.make("ToolConst
 works once :mod:`toolmacgyver` is imported. The lifecycle follows robosuite's (``_load_model``,
 ``_setup_references``, ``_setup_observables``, ``_reset_internal``, ``reward``, ``_check_success``); the
 magnets act on every physics substep (see :mod:`toolmacgyver.sim.magnets`).
+
+Rewards follow robosuite's manipulation tasks (``Lift``, ``Stack``): sparse by default (``reward_scale`` on
+success, else 0) and staged with ``reward_shaping=True``. The env does not know which construction is being
+built (the planner chooses it at run time; ``grasp_component`` indexes the reference tool's components, not
+the parts), so the handle is the part the grasp assist holds (before a grasp, the nearest part with a magnet)
+and the attachment is the closest pair of opposite-pole magnets between the held part and another part (like
+poles never engage, so closing them leads nowhere). The stages, unnormalised, each stage's maximum at most
+the next one's minimum (``d`` distances [m]):
+
+=======  ===============================  ==============================================================
+stage    holds when                       unnormalised reward (constants of this module)
+=======  ===============================  ==============================================================
+reach    no part held                     REWARD_REACH * (1 - tanh(REACH_TANH * d_grip_site_to_part))
+grasp    the grasp assist holds a part    REWARD_GRASP + REWARD_APPROACH * (1 - tanh(MAGNET_TANH * d_mag))
+engaged  a magnet weld is on (any parts)  REWARD_ENGAGED + REWARD_PROGRESS * task progress (in [0, 1])
+success  ``_check_success()``             REWARD_SUCCESS
+=======  ===============================  ==============================================================
+
+i.e. reach [0, 0.25], grasp [0.5, 1.0], engaged [1.25, 2.0], success 2.25. Task progress is the fraction of
+the fixture's success threshold reached: nail depth / ``success_depth``, beans carried / ``success_beans``,
+the leaf's height / ``success_height`` while it rests on a part. A weld that breaks switches off, so the
+reward falls back to the grasp stage (and success is out of reach until the next reset). The reward is
+scaled by ``reward_scale / REWARD_SUCCESS``, so success gives ``reward_scale``; ``reward_scale=None`` leaves
+it unscaled.
 """
 
 from __future__ import annotations
@@ -23,7 +47,7 @@ from robosuite.utils.mjcf_utils import new_element
 from robosuite.utils.observables import Observable, sensor
 
 from ..errors import InputError
-from .fixtures import enable_sleeping, make_fixture
+from .fixtures import BowlFixture, LettuceFixture, NailFixture, enable_sleeping, make_fixture
 from .grasp import GraspAssist
 from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
 from .magnets import Magnet, MagnetPair, MagnetSystem
@@ -48,6 +72,34 @@ DEFAULTS: dict[str, Any] = {
     "ignore_done": True,
     "camera_names": "overhead",
 }
+
+# Shaped reward (see the module docstring): the unnormalised bands of the stages.
+#: The reach stage's maximum (the gripper at the part) ...
+REWARD_REACH = 0.25
+#: ... the grasp stage's minimum (a part held, its magnets far from any other) and the width of its band, won
+#: as the held part's magnet closes on an opposite one ...
+REWARD_GRASP = 0.5
+REWARD_APPROACH = 0.5
+#: ... the engaged stage's minimum (a magnet weld on) and the width of its band, won with task progress ...
+REWARD_ENGAGED = 1.25
+REWARD_PROGRESS = 0.75
+#: ... and success, above every stage (Lift's 2.25).
+REWARD_SUCCESS = 2.25
+#: Slopes of the tanh distance terms [1/m]: reach as Lift's; the carry to the other magnet is longer (20-40 cm
+#: across the table), so a gentler slope keeps a gradient at its start.
+REACH_TANH = 10.0
+MAGNET_TANH = 5.0
+
+
+def _checked_reward_scale(value) -> float | None:
+    """``reward_scale`` as a float (> 0 and finite), or None (unscaled)."""
+    if value is None:
+        return None
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InputError(f"reward_scale must be a positive number or None (unscaled), got {value!r}")
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(f"reward_scale must be a positive finite number or None (unscaled), got {value!r}")
+    return float(value)
 
 
 def look_at_quat_wxyz(position, target, up_hint=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -81,24 +133,42 @@ class ToolConstructionEnv(ManipulationEnv):
         A scenario name in ``tasks/`` (``"hammer"``), a path to a ``.toml`` spec, or a loaded
         :class:`toolmacgyver.scenario.Scenario`.
     seed : int, optional
-        Seeds the part placements: two environments with the same seed reset identically.
+        Seeds the part placements: two environments with the same seed reset identically (see
+        :meth:`reseed`).
     use_object_obs : bool
         Observe the parts (``part_<id>_pos``, ``part_<id>_quat`` xyzw), the magnets (``magnets_engaged``,
         ``magnet_loads`` [N]), the fixture (``fixture_state``) and the grasp (``part_grasped``).
+    reward_scale : float or None
+        The reward on success (> 0, default 1); ``None`` leaves the rewards unscaled (success = 2.25), as in
+        robosuite's ``Lift``.
+    reward_shaping : bool
+        ``False`` (default): sparse, ``reward_scale`` on success, else 0. ``True``: staged, below the success
+        reward until success (see the module docstring).
     **kwargs
         robosuite's usual keyword arguments (``controller_configs``, ``control_freq``, ``has_renderer``,
         ``camera_names`` ...), with the defaults of :data:`DEFAULTS`.
     """
 
     default_scenario: ClassVar[str | None] = None
-    #: The reward is sparse, 1 on success (robosuite's GymWrapper reads the range from this).
-    reward_scale: float = 1.0
 
     def __init__(
-        self, robots, scenario=None, *, seed: int | None = None, use_object_obs: bool = True, **kwargs
+        self,
+        robots,
+        scenario=None,
+        *,
+        seed: int | None = None,
+        use_object_obs: bool = True,
+        reward_scale: float | None = 1.0,
+        reward_shaping: bool = False,
+        **kwargs,
     ):
         from ..scenario import Scenario, load_scenario
 
+        #: robosuite's GymWrapper reads the reward range from ``reward_scale``.
+        self.reward_scale = _checked_reward_scale(reward_scale)
+        if not isinstance(reward_shaping, bool | np.bool_):
+            raise InputError(f"reward_shaping must be True or False, got {reward_shaping!r}")
+        self.reward_shaping = bool(reward_shaping)
         scenario = scenario if scenario is not None else self.default_scenario
         if scenario is None:
             raise InputError(
@@ -215,6 +285,16 @@ class ToolConstructionEnv(ManipulationEnv):
         }
         gripper_geoms = {self.sim.model.geom_name2id(g) for g in self._gripper_model().contact_geoms}
         self.magnets.bind(model)
+        # For the shaped reward: the two magnet sites of each opposite-pole pair (n, 2) and their parts' bodies,
+        # and the bodies of the parts that carry a magnet.
+        opposite = [p for p in self.magnets.pairs if p.opposite]
+        site_id = self.sim.model.site_name2id
+        sites = [[site_id(p.a.site), site_id(p.b.site)] for p in opposite]
+        self._opposite_sites = np.array(sites, dtype=int).reshape(-1, 2)
+        self._opposite_bodies = model.site_bodyid[self._opposite_sites]
+        self._magnet_part_bodies = np.array(
+            [self.part_body_ids[s.id] for s in self.scenario.parts if s.magnets], dtype=int
+        )
         self.grasp_assist.bind(model)
         self.fixture.bind(model, set(self.part_body_ids.values()), gripper_geoms)
 
@@ -324,8 +404,63 @@ class ToolConstructionEnv(ManipulationEnv):
         return self.scenario.task != "strike" or bool(self.magnets.engaged_mask().any())
 
     def reward(self, action=None) -> float:
-        """Sparse: 1 when the task's success check holds."""
-        return float(self._check_success())
+        """``reward_scale`` on success, else 0, or with ``reward_shaping`` the staged reward of
+        :meth:`staged_reward`, scaled by ``reward_scale / REWARD_SUCCESS`` (unscaled if ``reward_scale`` is None).
+        """
+        if self.reward_shaping:
+            reward = self.staged_reward()[1]
+        else:
+            reward = REWARD_SUCCESS if self._check_success() else 0.0
+        if self.reward_scale is not None:
+            reward *= self.reward_scale / REWARD_SUCCESS
+        return float(reward)
+
+    def staged_reward(self) -> tuple[str, float]:
+        """The stage reached now (``"reach"``, ``"grasp"``, ``"engaged"``, ``"success"``) and its unnormalised
+        reward, in the bands of the module docstring's table."""
+        if self._check_success():
+            return "success", REWARD_SUCCESS
+        data = self.sim.data._data
+        if self.magnets.engaged_mask().any():
+            return "engaged", float(REWARD_ENGAGED + REWARD_PROGRESS * self.task_progress())
+        held = self.grasp_assist.held
+        if held is not None:
+            distance = self._held_magnet_distance(data, self.part_body_ids[held])
+            return "grasp", float(REWARD_GRASP + REWARD_APPROACH * (1.0 - np.tanh(MAGNET_TANH * distance)))
+        grip = np.array([data.site_xpos[self.robots[0].eef_site_id[arm]] for arm in self.robots[0].arms])
+        parts = data.xpos[self._magnet_part_bodies]
+        distance = np.linalg.norm(grip[:, None, :] - parts[None, :, :], axis=-1).min(initial=np.inf)
+        return "reach", float(REWARD_REACH * (1.0 - np.tanh(REACH_TANH * distance)))
+
+    def _held_magnet_distance(self, data, held_body: int) -> float:
+        """Distance [m] between the closest opposite-pole magnets of the held part and another part (inf if
+        the held part has none)."""
+        sites = self._opposite_sites[(self._opposite_bodies == held_body).any(axis=1)]
+        if not len(sites):
+            return np.inf
+        return float(np.linalg.norm(data.site_xpos[sites[:, 0]] - data.site_xpos[sites[:, 1]], axis=1).min())
+
+    def task_progress(self) -> float:
+        """The fraction in [0, 1] of the fixture's success threshold reached now: nail depth over
+        ``success_depth``, beans carried over ``success_beans``, or the leaf's height over ``success_height``
+        while it rests on a part (0 otherwise)."""
+        fixture, spec = self.fixture, self.scenario.fixture
+        measured = fixture.measure(self.sim.data._data)
+        if isinstance(fixture, NailFixture):
+            fraction = measured["nail_depth"] / spec.success_depth
+        elif isinstance(fixture, BowlFixture):
+            fraction = measured["beans_carried"] / spec.success_beans
+        elif isinstance(fixture, LettuceFixture):
+            fraction = measured["lettuce_on_part"] * measured["lettuce_height"] / spec.success_height
+        else:
+            raise NotImplementedError(f"no task progress for a {type(fixture).__name__}")
+        return float(np.clip(fraction, 0.0, 1.0))
+
+    def reseed(self, seed: int | None) -> None:
+        """Draw the next resets' placements from a fresh ``numpy.random.default_rng(seed)``: ``reseed(s)`` then
+        ``reset()`` gives the same scene every time (the scene ``toolmacgyver build --seed s`` starts from)."""
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
 
     # -- convenience ---------------------------------------------------------------------------------------
 
