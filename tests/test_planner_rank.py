@@ -250,11 +250,19 @@ def test_reference_scale_brings_the_reference_to_real_size(hammer):
     assert rank(half, parts).best.e_scale > 0.05
 
 
-def test_weights_change_the_order_and_are_reported(hammer):
+def test_weights_select_the_terms_of_e_const_and_are_reported(hammer):
     parts, _, _ = hammer
-    ranking = rank([HANDLE, HEAD], parts, weights=Weights(shape=0, scale=0, ratio=0, attachment=0))
-    assert all(c.e_const == 0.0 for c in ranking)
-    assert ranking.weights == Weights(shape=0, scale=0, ratio=0, attachment=0)
+    only_shape = Weights(shape=1, scale=0, ratio=0, attachment=0)
+    ranking = rank([HANDLE, HEAD], parts, weights=only_shape)
+    assert all(c.e_const == pytest.approx(c.e_shape, rel=1e-12) for c in ranking)
+    assert ranking.weights == only_shape
+    only_scale = rank([HANDLE, HEAD], parts, weights=Weights(shape=0, scale=1, ratio=0, attachment=0))
+    assert all(c.e_const == pytest.approx(c.e_scale, rel=1e-12) for c in only_scale)
+
+
+def test_all_zero_weights_are_refused():
+    with pytest.raises(InputError, match="Weights are all 0: every e_const would be 0"):
+        Weights(shape=0, scale=0, ratio=0, attachment=0)
 
 
 def test_ranking_serialises_to_strict_json(hammer):

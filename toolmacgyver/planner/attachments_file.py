@@ -36,9 +36,14 @@ def _read(path: Path) -> dict[str, Any]:
             f"attachments file {str(path)!r}: unknown extension {suffix or '(none)'!r}; valid: .json, .toml"
         )
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise InputError(f"cannot read attachments file {str(path)!r}: {error.strerror or error}") from None
+    except UnicodeDecodeError as error:
+        raise InputError(
+            f"attachments file {str(path)!r} is not UTF-8 text (byte {error.start}: {error.reason}); save it "
+            f"as UTF-8 {suffix[1:].upper()}"
+        ) from None
     try:
         if suffix == ".json":
             data = json.loads(text)

@@ -59,6 +59,11 @@ class Weights:
             if not math.isfinite(number) or number < 0.0:
                 raise InputError(f"Weights.{name} must be finite and >= 0, got {value!r}")
             object.__setattr__(self, name, number)
+        if not any((self.shape, self.scale, self.ratio, self.attachment)):
+            raise InputError(
+                "Weights are all 0: every e_const would be 0 and the ranking arbitrary; give at least one "
+                "weight > 0 (the paper's are shape 1, scale 1, ratio 5, attachment 5)"
+            )
 
     def e_const(
         self, e_shape: ArrayLike, e_scale: ArrayLike, e_ratio: ArrayLike, e_att: ArrayLike
