@@ -46,10 +46,11 @@ def test_rank_json_lists_constructions_in_rank_order(part_files, capsys):
 
 def test_rank_table_with_known_attachments_and_top(part_files, capsys):
     attachments = part_files / "magnets.toml"
+    handle, head = (np.load(part_files / f"{name}.npy").mean(axis=0).tolist() for name in ("handle", "head"))
     attachments.write_text(
         "[parts]\ncube = []\nrod = [{ position = [0, 0, 0.1], name = 'r1' }]\n"
-        "handle = [{ position = [0, 0, 0] }]\n"
-        "head = [{ position = [0, 0, 0] }, { position = [0, 0, 0.01] }]\n"
+        f"handle = [{{ position = {handle} }}]\n"
+        f"head = [{{ position = {head} }}, {{ position = {[head[0], head[1], head[2] + 0.01]} }}]\n"
     )
     args = [
         "rank",

@@ -131,6 +131,8 @@ def rank(
         for name, item in zip(names, items, strict=True)
     ]
     prepared = time.perf_counter()
+    if known is not None:
+        _check_attachments_near_parts(known, cands)
 
     ref_sqs = [p.superquadric for p in refs]
     part_sqs = [p.superquadric for p in cands]
@@ -319,3 +321,25 @@ def count_configurations(
             product *= sum(math.prod(choices[j][i] for j in block) for i in range(len(names)))
         total += mobius * product
     return total
+
+
+#: A known attachment farther than this many times its part's SQ half-diagonal |a| from the SQ's centre is not
+#: on that part (a surface point lies within |a|): most likely another frame or unit than the clouds'.
+ATTACHMENT_RANGE = 2.0
+
+
+def _check_attachments_near_parts(known: Mapping[str, Sequence[Attachment]], parts: Sequence) -> None:
+    """Refuse an attachment that cannot be on its part (see :data:`ATTACHMENT_RANGE`)."""
+    for part in parts:
+        sq = part.superquadric
+        extent = float(np.linalg.norm(sq.scales))
+        for k, attachment in enumerate(known.get(part.name, ())):
+            distance = float(np.linalg.norm(np.asarray(attachment.position) - sq.translation))
+            if distance > ATTACHMENT_RANGE * extent:
+                label = attachment.name or f"#{k}"
+                raise InputError(
+                    f"attachment {label} of part {part.name!r} lies {distance:.3g} m from the part's centre, "
+                    f"but the part extends only {extent:.3g} m from it: give attachment positions in the "
+                    "clouds' frame and units (within "
+                    f"{ATTACHMENT_RANGE:g} x {extent:.3g} m of the part)"
+                )

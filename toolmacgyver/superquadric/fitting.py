@@ -152,6 +152,12 @@ class FitResult:
 
 
 def _clean(points: ArrayLike) -> np.ndarray:
+    kind = (points if isinstance(points, np.ndarray) else np.asarray(points, dtype=object)).dtype.kind
+    if kind == "c" or kind in "mMSUV":
+        raise InputError(
+            f"points must be real numbers (float or int), got dtype {np.asarray(points).dtype}"
+            + (": a point cloud has no imaginary part" if kind == "c" else "")
+        )
     try:
         cloud = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as error:

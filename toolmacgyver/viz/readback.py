@@ -58,15 +58,26 @@ def _reader(path: Path):
             raise InputError(f"{str(path)!r} is not a readable rerun recording: {error}") from None
 
 
+def _chunks(reader, path: Path) -> list:
+    """Every chunk of the recording; a damaged or truncated file is one clear error."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return list(reader.stream().to_chunks())
+        except Exception as error:  # the bindings raise RuntimeError on a frame cut short
+            raise InputError(
+                f"recording {str(path)!r} is damaged or truncated (a run killed before it closed, or a partial "
+                f"copy): {str(error).removeprefix(f'Failed to read RRD file at {path}: ')}"
+            ) from None
+
+
 def read_recording(path: str | Path) -> RecordingContents:
     """Scan a recording: every entity's rows, timelines and columns, and every ``TextLog`` / ``TextDocument`` text."""
     path = Path(path)
     reader = _reader(path)
     entities: dict[str, EntityInfo] = defaultdict(EntityInfo)
     texts: dict[str, list[tuple[int, str]]] = defaultdict(list)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        chunks = list(reader.stream().to_chunks())
+    chunks = _chunks(reader, path)
     for order, chunk in enumerate(chunks):
         info = entities[chunk.entity_path]
         info.rows += chunk.num_rows
@@ -94,9 +105,7 @@ def column_values(
     target = "/" + entity.strip("/")
     reader = _reader(Path(path))
     out: list[tuple[object, object]] = []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        chunks = [c for c in reader.stream().to_chunks() if c.entity_path == target]
+    chunks = [c for c in _chunks(reader, Path(path)) if c.entity_path == target]
     for chunk in chunks:
         batch = chunk.to_record_batch()
         if column not in batch.column_names:
