@@ -106,3 +106,12 @@ def test_a_truncated_recording_is_one_line_in_view(tmp_path, capsys):
     assert main(["view", str(cut), "--summary"]) == 2
     err = _one_line_error(capsys)
     assert str(cut) in err and "damaged or truncated" in err
+
+
+def test_an_npz_archive_named_npy_is_one_line(tmp_path, capsys):
+    path = tmp_path / "cloud.npy"
+    with path.open("wb") as handle:
+        np.savez(handle, points=np.zeros((20, 3)))
+    assert main(["fit", str(path)]) == 2
+    err = _one_line_error(capsys)
+    assert "is an .npz archive (arrays points), not one .npy array" in err

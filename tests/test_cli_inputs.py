@@ -50,7 +50,9 @@ def test_a_cloud_implausible_in_every_unit_is_warned_about_not_a_crash(tmp_path,
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         assert main(["fit", str(path), "--json"]) == 0
-    assert any("outside the plausible" in str(w.message) for w in caught)
+    assert not caught  # one line on stderr, not a Python warning with its source line
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "outside the plausible" in err and "no unit of m, cm, mm" in err
 
 
 @pytest.mark.parametrize("kind", ["file", "inside a file"])

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
@@ -33,3 +38,136 @@ def output_folder(path: Path, option: str = "--out") -> Path:
     if not os.access(path, os.W_OK):
         raise InputError(f"{option} {path}: the folder is not writable")
     return path
+
+
+UNITS = ("m", "cm", "mm")
+"""The length units a file can be written in: the keys of :data:`toolmacgyver.tools.loading.UNIT_SCALE`,
+repeated so that building the parsers (``--help``) does not import the loaders."""
+AUTO = "auto"
+"""The unit that is chosen per file from its size (:func:`toolmacgyver.tools.loading.choose_units`)."""
+UNIT_CHOICES = (*UNITS, AUTO)
+"""What ``--units`` and a ``FILE:UNIT`` suffix accept."""
+
+
+@dataclass(frozen=True)
+class UnitFile:
+    """A file named on the command line, and the unit written after it (``scan.ply:cm``) if any.
+
+    ``units`` is None when no unit was given: the command's ``--units`` applies.
+    """
+
+    path: Path
+    units: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.units is not None and self.units not in UNIT_CHOICES:
+            raise ValueError(f"units {self.units!r} is not one of {UNIT_CHOICES}")
+
+    def units_or(self, default: str) -> str:
+        """The unit to read the file in: its own, else ``default`` (the command's ``--units``)."""
+        return self.units or default
+
+
+def unit_file(text: str) -> UnitFile:
+    """A file argument, ``FILE`` or ``FILE:UNIT`` with UNIT in :data:`UNIT_CHOICES` (``b.ply:cm``).
+
+    Split only at the last ``:`` and only when what follows it is a unit, so a path with a ``:`` in it
+    (``scan:v2.ply``) stays whole and so does a mistyped unit (``b.ply:furlong``: then no such file). A file
+    whose own name ends in ``:cm`` is given with a unit after it: ``name:cm:m``.
+    """
+    head, sep, tail = text.rpartition(":")
+    if sep and head and tail in UNIT_CHOICES:
+        return UnitFile(Path(head), tail)
+    return UnitFile(Path(text))
+
+
+def missing_hint(path: Path) -> str:
+    """For a file that does not exist: a hint when the text before its last ``:`` does, since what follows
+    the ``:`` was then probably meant as a unit; else ``""``."""
+    head, sep, tail = str(path).rpartition(":")
+    if sep and head and Path(head).exists():
+        return f" ({head} exists; a unit after ':' is one of {', '.join(UNIT_CHOICES)}, not {tail!r})"
+    return ""
+
+
+def existing(file: UnitFile, what: str) -> Path:
+    """``file``'s path; an :class:`InputError` naming it (as ``what``) when nothing is there."""
+    if not file.path.exists():
+        raise InputError(f"{what} {str(file.path)!r}: no such file{missing_hint(file.path)}")
+    return file.path
+
+
+def _units_line(warning: Warning) -> tuple[str, str] | None:
+    """(prefix, text) of the one line a units warning of the loaders is said in; None for another warning."""
+    from ..tools.loading import PLAUSIBLE_EXTENT, UNIT_SCALE, AutoUnitsWarning, UnitsWarning
+
+    def side(metres: float, units: str) -> str:
+        in_units = f"{metres / UNIT_SCALE[units]:.4g} {units}"
+        return in_units if units == "m" else f"{in_units} ({metres:.4g} m)"
+
+    every = ", ".join(UNITS)
+    if isinstance(warning, AutoUnitsWarning):
+        text = f"{warning.source}: read in {warning.units} (units auto): largest side "
+        text += side(warning.largest, warning.units)
+        if warning.plausible and warning.also:
+            metres = warning.largest / UNIT_SCALE[warning.units] * UNIT_SCALE[warning.also]
+            return (
+                "note",
+                f"{text}; in {warning.also} it would be {side(metres, warning.also)}, plausible too",
+            )
+        if warning.plausible:
+            return "note", text
+        low, high = warning.expected.low, warning.expected.high
+        return "warning", f"{text}, the nearest to plausible: no unit of {every} makes it {low:g}-{high:g} m"
+    if isinstance(warning, UnitsWarning):
+        low, high = PLAUSIBLE_EXTENT
+        text = f"{warning.source}: largest side {side(warning.largest, warning.units)} read in "
+        text += f"{warning.units}, outside the plausible {low:g}-{high:g} m; "
+        if warning.suggested is None:
+            low, high = warning.expected.low, warning.expected.high
+            return "warning", text + f"no unit of {every} makes it {low:g}-{high:g} m"
+        metres = warning.largest / UNIT_SCALE[warning.units] * UNIT_SCALE[warning.suggested]
+        text += f"in {warning.suggested} it is {side(metres, warning.suggested)}: "
+        return "warning", text + f"give {warning.source}:{warning.suggested} or --units auto"
+    return None
+
+
+@contextmanager
+def units_said(notes: list[str] | None = None, *, echo: bool = True) -> Iterator[dict[str, str]]:
+    """Load files inside: each units warning of the loaders (the unit ``auto`` chose, a size implausible in
+    the unit given) is one line on stderr (``note: ...`` / ``warning: ...``; stdout stays clean for
+    ``--json``), not a Python warning with its source line. Other warnings are shown as before.
+
+    Parameters
+    ----------
+    notes : list of str, optional
+        Also gets each line, without its prefix (for a JSON report).
+    echo : bool
+        Print the lines (False: a second load of the same files, said once already).
+
+    Yields
+    ------
+    dict
+        Filled on exit: file (as the loaders name it) -> the unit ``auto`` chose for it.
+    """
+    from ..tools.loading import AutoUnitsWarning, UnitsWarning
+
+    chosen: dict[str, str] = {}
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UnitsWarning)
+            warnings.simplefilter("always", AutoUnitsWarning)
+            yield chosen
+    finally:
+        for record in caught:
+            line = _units_line(record.message)
+            if line is None:
+                warnings.warn_explicit(record.message, record.category, record.filename, record.lineno)
+                continue
+            if isinstance(record.message, AutoUnitsWarning):
+                chosen[record.message.source] = record.message.units
+            if echo:
+                print(f"{line[0]}: {line[1]}", file=sys.stderr)
+            if notes is not None:
+                notes.append(line[1])

@@ -1,7 +1,8 @@
 """``toolmacgyver fit CLOUD_FILE``: fit a 13-parameter superquadric to a point cloud (paper section V.A).
 
 The file (PLY, XYZ/CSV, NPY, or a mesh, sampled on its surface) is read with
-:func:`toolmacgyver.tools.load_surface_points` and fitted by :func:`toolmacgyver.superquadric.fit`.
+:func:`toolmacgyver.tools.load_surface_points` (in ``--units``, or the unit after it: ``cloud.ply:cm``) and
+fitted by :func:`toolmacgyver.superquadric.fit`.
 ``--json`` prints one object with the scales, exponents, taper, rotation (``quat_wxyz`` and ``euler_zyx``),
 translation, residuals and status; lengths in metres.
 """
@@ -29,10 +30,17 @@ def register(subparsers) -> None:
         "and a share of outliers are handled; huge clouds are subsampled.",
     )
     parser.add_argument(
-        "cloud", metavar="CLOUD_FILE", help="point cloud (.ply .xyz .csv .npy, or a mesh file)"
+        "cloud",
+        type=_args.unit_file,
+        metavar="CLOUD_FILE[:UNIT]",
+        help="point cloud (.ply .xyz .csv .npy, or a mesh file); CLOUD_FILE:UNIT reads it in UNIT",
     )
     parser.add_argument(
-        "--units", default="m", choices=("m", "cm", "mm"), help="length unit of the file (default m)"
+        "--units",
+        default="m",
+        choices=_args.UNIT_CHOICES,
+        help="length unit of the file (default m); auto: the one that makes it a hand-held size "
+        "(1 cm to 1.5 m), said on stderr",
     )
     parser.add_argument("--seed", type=_args.seed, default=0, help="subsampling seed (default 0)")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -91,19 +99,18 @@ def run(args: argparse.Namespace) -> int:
     from ..superquadric import fit
     from ..tools import load_surface_points
 
-    points, sampled = load_surface_points(
-        Path(args.cloud), units=args.units, n=MESH_SAMPLES, rng=np.random.default_rng(args.seed)
-    )
-    if sampled:
-        print(
-            f"note: {args.cloud} is a mesh: fitting {len(points)} points sampled on its surface",
-            file=sys.stderr,
+    path = _args.existing(args.cloud, "cloud file")
+    with _args.units_said():
+        points, sampled = load_surface_points(
+            path, units=args.cloud.units_or(args.units), n=MESH_SAMPLES, rng=np.random.default_rng(args.seed)
         )
+    if sampled:
+        print(f"note: {path} is a mesh: fitting {len(points)} points sampled on its surface", file=sys.stderr)
     result = fit(points, rng=args.seed)
     if args.record is not None:
         from ..viz import record_fit
 
         record_fit(args.record, points, result)
-    record = fit_record(result, source=str(args.cloud))
+    record = fit_record(result, source=str(path))
     print(json.dumps(record) if args.json else _human(record))
     return 0

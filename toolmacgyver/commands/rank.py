@@ -2,8 +2,10 @@
 
 The reference is a library tool name (its ground-truth component labels) or a mesh file (segmented into
 ``--components`` parts, grasp part first). Each part file (PLY/STL/OBJ/... point cloud or mesh) is one
-candidate part named by its file stem. :func:`build_ranking` does the work and returns the
-:class:`~toolmacgyver.planner.Ranking`, so other commands (a recording, the build loop) can reuse it.
+candidate part named by its file stem. A file may carry its own unit (``b.ply:cm``, ``b.ply:auto``), which
+overrides ``--units`` (and, for the reference, ``--reference-units``) for that file. :func:`build_ranking`
+does the work and returns the :class:`~toolmacgyver.planner.Ranking`, so other commands (a recording, the
+build loop) can reuse it.
 """
 
 from __future__ import annotations
@@ -30,16 +32,19 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--reference",
         required=True,
-        metavar="TOOL_NAME_OR_MESH",
-        help="a library tool (hammer, spoon, spatula, ...) or a mesh file of the reference tool",
+        type=_args.unit_file,
+        metavar="TOOL_NAME_OR_MESH[:UNIT]",
+        help="a library tool (hammer, spoon, spatula, ...) or a mesh file of the reference tool; "
+        "MESH:UNIT reads the file in UNIT whatever --reference-units says",
     )
     parser.add_argument(
         "--parts",
         required=True,
         nargs="+",
-        type=Path,
-        metavar="FILE",
-        help="one point cloud or mesh file per candidate part; the part is named by the file stem",
+        type=_args.unit_file,
+        metavar="FILE[:UNIT]",
+        help="one point cloud or mesh file per candidate part; the part is named by the file stem. "
+        "FILE:UNIT (m, cm, mm or auto) reads that file in UNIT whatever --units says",
     )
     parser.add_argument(
         "--attachments",
@@ -51,12 +56,14 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--units",
         default="m",
-        choices=("m", "cm", "mm"),
-        help="length unit of the part, reference and attachment files (default m)",
+        choices=_args.UNIT_CHOICES,
+        help="length unit of the part, reference and attachment files (default m); auto: per file, the "
+        "unit that makes it a hand-held size (1 cm to 1.5 m), said on stderr. Attachments without a "
+        "'units' key are in the unit of their part's file",
     )
     parser.add_argument(
         "--reference-units",
-        choices=("m", "cm", "mm"),
+        choices=_args.UNIT_CHOICES,
         help="length unit of a reference mesh file, when it differs from --units",
     )
     parser.add_argument(
@@ -111,37 +118,75 @@ def _surface_points(mesh, faces, n: int, rng):
     return sample_faces(mesh, faces, n, rng)
 
 
-def reference_components(reference: str, *, units: str, m: int, rng) -> tuple[str, list]:
-    """(description, list of (k, 3) component clouds, grasp part first) for a tool name or mesh file."""
+def reference_components(reference: str | _args.UnitFile, *, units: str, m: int, rng) -> tuple[str, list]:
+    """(description, list of (k, 3) component clouds, grasp part first) for a tool name or mesh file; a
+    file is read in its own unit if it has one, else in ``units``."""
     import numpy as np
 
     from ..errors import InputError
     from ..tools import TOOLS, load_mesh, make_tool
 
-    if reference in tuple(TOOLS):  # keys only: looking up an unknown name raises
-        tool = make_tool(reference)
+    if isinstance(reference, str):
+        reference = _args.unit_file(reference)
+    path, name = reference.path, str(reference.path)
+    if name in tuple(TOOLS) and reference.units is None:  # keys only: looking up an unknown name raises
+        tool = make_tool(name)
         clouds = [tool.component_points(i, POINTS_PER_SURFACE, rng) for i in range(tool.m)]
-        return f"{reference} ({', '.join(tool.component_names)})", clouds
-    path = Path(reference)
+        return f"{name} ({', '.join(tool.component_names)})", clouds
     if not path.exists():
+        if name in tuple(TOOLS):
+            raise InputError(
+                f"--reference {name}:{reference.units}: {name} is a library tool, at its real-world size; "
+                "a unit applies to a mesh file only"
+            )
         raise InputError(
-            f"--reference {reference!r} is neither a library tool ({', '.join(TOOLS)}) nor a file"
+            f"--reference {name!r} is neither a library tool ({', '.join(TOOLS)}) nor a file"
+            + _args.missing_hint(path)
         )
     if m < 1:
         raise InputError(f"--components must be >= 1, got {m}")
     from ..segmentation import segment_mesh
 
-    mesh = load_mesh(path, units=units)
+    mesh = load_mesh(path, units=reference.units_or(units))
     labels = np.asarray(segment_mesh(mesh, m).face_labels)
     clouds = [_surface_points(mesh, np.flatnonzero(labels == j), POINTS_PER_SURFACE, rng) for j in range(m)]
     return f"{path} (segmented into {m})", clouds
 
 
-def part_points(path: Path, *, units: str, rng):
-    """(k, 3) points [m] of one part file: a point cloud as is, a mesh sampled on its surface."""
+def part_points(file: Path | _args.UnitFile, *, units: str, rng):
+    """(k, 3) points [m] of one part file: a point cloud as is, a mesh sampled on its surface; in the
+    file's own unit if it has one, else in ``units``."""
     from ..tools import load_surface_points
 
-    return load_surface_points(path, units=units, n=POINTS_PER_SURFACE, rng=rng)[0]
+    if not isinstance(file, _args.UnitFile):
+        file = _args.UnitFile(Path(file))
+    path = _args.existing(file, "part file")
+    return load_surface_points(path, units=file.units_or(units), n=POINTS_PER_SURFACE, rng=rng)[0]
+
+
+def _load_inputs(args: argparse.Namespace, rng, *, echo: bool = True):
+    """(reference description, reference component clouds, part clouds by name, part units by name): the
+    files named by ``args``, each in its own unit (the one ``auto`` chose, said on stderr when ``echo``)."""
+    with _args.units_said(echo=echo) as chosen:
+        description, components = reference_components(
+            args.reference, units=args.reference_units or args.units, m=args.components, rng=rng
+        )
+        parts = {file.path.stem: part_points(file, units=args.units, rng=rng) for file in args.parts}
+    units = {}
+    for file in args.parts:
+        unit = file.units_or(args.units)
+        units[file.path.stem] = chosen.get(str(file.path), "m") if unit == _args.AUTO else unit
+    return description, components, parts, units
+
+
+def _attachments(path: Path, part_units: dict[str, str]):
+    """Known attachments by part; a file without a ``units`` key is in each part's own unit (its schema:
+    "default the unit of the part files"), so it is read once per unit among the parts."""
+    from ..planner import load_attachments
+
+    names = list(part_units)
+    by_unit = {unit: load_attachments(path, names, units=unit) for unit in sorted(set(part_units.values()))}
+    return {name: by_unit[unit][name] for name, unit in part_units.items()}
 
 
 def build_ranking(args: argparse.Namespace):
@@ -149,21 +194,18 @@ def build_ranking(args: argparse.Namespace):
     import numpy as np
 
     from ..errors import InputError
-    from ..planner import load_attachments, rank
+    from ..planner import rank
 
     rng = np.random.default_rng(args.seed)
     weights = _weights(args.weights)
-    names = [path.stem for path in args.parts]
+    names = [file.path.stem for file in args.parts]
     duplicates = sorted({name for name in names if names.count(name) > 1})
     if duplicates:
         raise InputError(f"part files must have distinct stems (the part names), repeated: {duplicates}")
-    description, components = reference_components(
-        args.reference, units=args.reference_units or args.units, m=args.components, rng=rng
-    )
-    parts = {path.stem: part_points(path, units=args.units, rng=rng) for path in args.parts}
+    description, components, parts, part_units = _load_inputs(args, rng)
     attachments = None
     if args.attachments is not None:
-        attachments = load_attachments(args.attachments, names, units=args.units)
+        attachments = _attachments(args.attachments, part_units)
     ranking = rank(
         components,
         parts,
@@ -185,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         data = ranking.to_dict()
         data["reference_source"] = description
-        data["part_files"] = {path.stem: str(path) for path in args.parts}
+        data["part_files"] = {file.path.stem: str(file.path) for file in args.parts}
         print(json.dumps(data, allow_nan=False))
     else:
         print(f"reference: {description}; parts: {', '.join(ranking.part_names)}")
@@ -199,9 +241,5 @@ def _record(args: argparse.Namespace, ranking) -> None:
 
     from ..viz import record_ranking
 
-    rng = np.random.default_rng(args.seed)
-    _, components = reference_components(
-        args.reference, units=args.reference_units or args.units, m=args.components, rng=rng
-    )
-    clouds = {path.stem: part_points(path, units=args.units, rng=rng) for path in args.parts}
+    _, components, clouds, _ = _load_inputs(args, np.random.default_rng(args.seed), echo=False)
     record_ranking(args.record, ranking, clouds=clouds, reference=components)

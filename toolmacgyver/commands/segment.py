@@ -8,6 +8,9 @@
 * ``segment MESH_FILE_OR_TOOL_NAME -m M``: :func:`toolmacgyver.segmentation.segment_mesh` splits the mesh (or
   a library tool, then scored against its own labels) into M components, grasp part first; the JSON holds
   the per-face labels. ``--out DIR`` writes one PLY mesh per component.
+
+The file is read in ``--units`` or in the unit written after it (``scene.npy:mm``); ``auto`` takes the unit
+that makes a scene table-top sized (10 cm to 5 m) and a mesh hand-held (1 cm to 1.5 m).
 """
 
 from __future__ import annotations
@@ -31,14 +34,20 @@ def register(subparsers) -> None:
     )
     parser.add_argument(
         "input",
-        metavar="CLOUD_FILE | MESH_FILE_OR_TOOL_NAME",
-        help="point cloud (.ply .xyz .csv .npy ...); with -m a mesh file or a library tool name",
+        type=_args.unit_file,
+        metavar="CLOUD_FILE[:UNIT] | MESH_FILE_OR_TOOL_NAME",
+        help="point cloud (.ply .xyz .csv .npy ...); with -m a mesh file or a library tool name. "
+        "FILE:UNIT reads the file in UNIT",
     )
     parser.add_argument(
         "-m", "--components", type=int, metavar="M", help="segment a mesh into M components instead"
     )
     parser.add_argument(
-        "--units", default="m", choices=("m", "cm", "mm"), help="length unit of the file (default m)"
+        "--units",
+        default="m",
+        choices=_args.UNIT_CHOICES,
+        help="length unit of the file (default m); auto: the one that makes it a plausible size, said on "
+        "stderr",
     )
     parser.add_argument(
         "--out", type=Path, metavar="DIR", help="write part_00.ply ... (or component_00.ply ...) here"
@@ -98,6 +107,7 @@ def run_cloud(args: argparse.Namespace) -> int:
 
     from ..segmentation import SceneSegmentationParams, segment_scene
     from ..tools import load_points
+    from ..tools.loading import TABLE_SCENE
 
     params = SceneSegmentationParams(
         voxel_size=args.voxel,
@@ -107,10 +117,16 @@ def run_cloud(args: argparse.Namespace) -> int:
         min_cluster_points=args.min_points,
         up=tuple(args.up),
     )
+    path = _args.existing(args.input, "cloud file")
+    units = args.input.units_or(args.units)
+    notes: list[str] = []  # the units lines (on stderr already), then any other warning of the loader
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        points = load_points(Path(args.input), units=args.units)
-    notes = [str(w.message) for w in caught]
+        with _args.units_said(notes) as chosen:
+            points = load_points(path, units=units, expected=TABLE_SCENE)
+    units = chosen.get(str(path), units)
+    said = len(notes)
+    notes += [str(w.message) for w in caught]
     result = segment_scene(points, params=params, rng=np.random.default_rng(args.seed))
     if args.record is not None:
         from ..viz import record_scene_segmentation
@@ -150,8 +166,8 @@ def run_cloud(args: argparse.Namespace) -> int:
         print(
             json.dumps(
                 {
-                    "input": args.input,
-                    "units": args.units,
+                    "input": str(path),
+                    "units": units,
                     "points": len(points),
                     "status": result.status,
                     "table": table,
@@ -166,9 +182,9 @@ def run_cloud(args: argparse.Namespace) -> int:
             )
         )
     else:
-        for note in all_warnings:
+        for note in all_warnings[said:]:
             print(f"warning: {note}", file=sys.stderr)
-        print(f"{args.input}: {len(points)} points, status {result.status}, {len(parts)} parts")
+        print(f"{path}: {len(points)} points, status {result.status}, {len(parts)} parts")
         if result.table is not None:
             normal = ", ".join(f"{v:.4f}" for v in result.table.normal)
             print(
@@ -204,16 +220,29 @@ def run_mesh(args: argparse.Namespace) -> int:
     if args.components < 1:
         raise InputError(f"-m must be a number of components >= 1, got {args.components}")
     truth = None
+    path, units = args.input.path, args.input.units_or(args.units)
+    notes: list[str] = []  # the units lines (on stderr already), then any other warning of the loader
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if args.input in tuple(TOOLS):
-            tool = reference(args.input)
-            mesh, truth = tool.mesh, tool.face_labels
-        elif Path(args.input).exists():
-            mesh = load_mesh(Path(args.input), units=args.units)
-        else:
-            raise InputError(f"{args.input!r} is neither a mesh file nor a library tool ({', '.join(TOOLS)})")
-    notes = [str(w.message) for w in caught]
+        with _args.units_said(notes) as chosen:
+            if str(path) in tuple(TOOLS) and args.input.units is None:
+                tool = reference(str(path))
+                mesh, truth, units = tool.mesh, tool.face_labels, "m"
+            elif path.exists():
+                mesh = load_mesh(path, units=units)
+            elif str(path) in tuple(TOOLS):
+                raise InputError(
+                    f"{path}:{args.input.units}: {path} is a library tool, at its real-world size; a unit "
+                    "applies to a mesh file only"
+                )
+            else:
+                raise InputError(
+                    f"{str(path)!r} is neither a mesh file nor a library tool ({', '.join(TOOLS)})"
+                    + _args.missing_hint(path)
+                )
+    units = chosen.get(str(path), units)
+    said = len(notes)
+    notes += [str(w.message) for w in caught]
     result = segment_mesh(mesh, args.components, rng=np.random.default_rng(args.seed))
     if args.record is not None:
         from ..viz import record_mesh_segmentation
@@ -242,8 +271,8 @@ def run_mesh(args: argparse.Namespace) -> int:
         )
     if args.json:
         report = {
-            "input": args.input,
-            "units": args.units,
+            "input": str(path),
+            "units": units,
             "m": result.m,
             "method": result.method,
             "pieces": result.pieces,
@@ -256,10 +285,10 @@ def run_mesh(args: argparse.Namespace) -> int:
         }
         print(json.dumps(report))
         return 0
-    for note in notes:
+    for note in notes[said:]:
         print(f"warning: {note}", file=sys.stderr)
     print(
-        f"{args.input}: {len(mesh.faces)} faces into {result.m} components ({result.method}, "
+        f"{path}: {len(mesh.faces)} faces into {result.m} components ({result.method}, "
         f"{result.pieces} pieces, grasp part by {result.grasp_rule}) in {result.seconds:.2f} s"
     )
     if accuracy is not None:

@@ -5,15 +5,17 @@ CSV (``x y z`` columns, optional header line naming the columns), NPY (an ``(n, 
 OBJ, PLY, OFF, GLB / GLTF (a scene is concatenated into one mesh, with its node transforms applied).
 
 Every length comes back in metres: ``units`` names the unit the file is written in (``"m"``, ``"cm"`` or
-``"mm"``). When the extents look like another unit (a "metre" tool 150 m long, a "millimetre" one 0.2 mm
-long) a :class:`UnitsWarning` says which unit would give a plausible size. A file that cannot be read
-(missing, unknown extension, malformed, truncated, empty, non-finite) raises
+``"mm"``), or ``"auto"`` to take the one that makes the file a plausible size (:func:`choose_units`; an
+:class:`AutoUnitsWarning` says which). When the extents look like another unit (a "metre" tool 150 m long, a
+"millimetre" one 0.2 mm long) a :class:`UnitsWarning` says which unit would give a plausible size. A file
+that cannot be read (missing, unknown extension, malformed, truncated, empty, non-finite) raises
 :class:`~toolmacgyver.errors.InputError` naming the file and why.
 """
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -24,21 +26,92 @@ from ..errors import InputError
 from ._ply import read_ply
 
 Units = Literal["m", "cm", "mm"]
+UnitsOrAuto = Literal["m", "cm", "mm", "auto"]
 
 UNIT_SCALE: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 """Metres per file unit."""
+
+AUTO = "auto"
+"""The ``units`` value that chooses a file's unit from its size (:func:`choose_units`)."""
 
 POINT_CLOUD_EXTENSIONS = (".ply", ".xyz", ".txt", ".csv", ".npy")
 MESH_EXTENSIONS = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
 
 PLAUSIBLE_EXTENT = (0.005, 5.0)
-"""Largest bounding-box side [m] of a hand tool, part or table scene; outside it a UnitsWarning is issued."""
+"""Largest bounding-box side [m] of a hand tool, part or table scene; outside it a UnitsWarning is issued.
 
-_TYPICAL_EXTENT = 0.3  # [m] the suggested unit brings the largest side nearest to this
+Wider than :data:`HAND_HELD` and :data:`TABLE_SCENE`, so whatever ``units="auto"`` finds plausible is never
+warned about, and a real part near the edge of a range (a 7 mm washer, a 2 m scene) is not nagged."""
+
+
+@dataclass(frozen=True)
+class PlausibleSize:
+    """The largest bounding-box side [m] that a kind of object plausibly has: ``low`` to ``high``, typically
+    ``typical``; :func:`choose_units` picks the unit that puts a file there."""
+
+    low: float
+    high: float
+    typical: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.low <= self.typical <= self.high:
+            raise ValueError(f"need 0 < low <= typical <= high, got {self.low}, {self.typical}, {self.high}")
+
+
+HAND_HELD = PlausibleSize(low=0.01, high=1.5, typical=0.15)
+"""A part or tool a hand can hold: from 1 cm (a nut, a key: smaller is no part worth grasping) to 1.5 m (a
+rake, a broom), typically 15 cm. 1.5 / 0.01 = 150 < 1000, so no size is plausible both in m and in mm: at
+most two of m, cm, mm fit, and the one nearer (in log scale) to 15 cm is chosen."""
+
+TABLE_SCENE = PlausibleSize(low=0.1, high=5.0, typical=1.0)
+"""A table-top scene as a depth camera sees it (``segment CLOUD_FILE``): from a 10 cm patch to 5 m with the
+room behind, typically 1 m; a hand-held range would read a 2 m scene as 2 cm."""
 
 
 class UnitsWarning(UserWarning):
-    """The extents of a loaded file look like another length unit than the one given."""
+    """The extents of a loaded file look like another length unit than the one given.
+
+    ``source`` (the file), ``units`` (the unit given), ``largest`` (its largest side [m], read so),
+    ``suggested`` (the unit :func:`choose_units` would take, None when none gives a plausible size) and
+    ``expected`` (the size it aimed at) let a caller say it its own way (the command line says ``FILE:mm``)."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str = "",
+        units: str = "",
+        largest: float = float("nan"),
+        suggested: str | None = None,
+        expected: PlausibleSize = HAND_HELD,
+    ) -> None:
+        super().__init__(message)
+        self.source, self.units, self.largest = source, units, largest
+        self.suggested, self.expected = suggested, expected
+
+
+class AutoUnitsWarning(UserWarning):
+    """``units="auto"`` chose a file's unit from its size: a guess worth seeing.
+
+    ``source``, ``units`` (the unit chosen), ``largest`` (the largest side [m] read so), ``plausible`` (False
+    when no unit gave a plausible size and the nearest was taken), ``also`` (the other unit that gives a
+    plausible size too, None if none: sizes a decade apart can both be plausible) and ``expected`` (the range
+    aimed at)."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str = "",
+        units: str = "",
+        largest: float = float("nan"),
+        plausible: bool = True,
+        also: str | None = None,
+        expected: PlausibleSize = HAND_HELD,
+    ) -> None:
+        super().__init__(message)
+        self.source, self.units, self.largest = source, units, largest
+        self.plausible, self.also, self.expected = plausible, also, expected
 
 
 def unit_scale(units: str) -> float:
@@ -49,7 +122,54 @@ def unit_scale(units: str) -> float:
         raise InputError(f"units {units!r} is not valid; valid: {sorted(UNIT_SCALE)}") from None
 
 
-def check_units(extents_m: np.ndarray, units: str, source: str) -> None:
+def _check_units_arg(units: str) -> None:
+    if units != AUTO:
+        try:
+            unit_scale(units)
+        except InputError:
+            raise InputError(
+                f"units {units!r} is not valid; valid: {sorted(UNIT_SCALE)} or {AUTO!r}"
+            ) from None
+
+
+def choose_units(largest: float, *, expected: PlausibleSize = HAND_HELD) -> tuple[str, bool]:
+    """The unit in which a largest side of ``largest`` file units is a plausible ``expected`` size.
+
+    Among the units whose metres fall in ``[expected.low, expected.high]``, the one nearest
+    ``expected.typical`` in log scale; when none does (a 1 um or a 10 km cloud), the nearest of all, flagged.
+
+    Parameters
+    ----------
+    largest : float
+        Largest bounding-box side, in the file's own (unknown) unit.
+    expected : PlausibleSize
+        What the file holds.
+
+    Returns
+    -------
+    units : str
+        A key of :data:`UNIT_SCALE`.
+    plausible : bool
+        Whether ``largest * UNIT_SCALE[units]`` is in the range.
+    """
+    if not np.isfinite(largest) or largest <= 0.0:  # one point, or all at one place: nothing to go on
+        return "m", False
+
+    def distance(unit: str) -> float:
+        return abs(np.log(largest * UNIT_SCALE[unit] / expected.typical))
+
+    inside = _plausible_units(largest, expected)
+    return min(inside or UNIT_SCALE, key=distance), bool(inside)
+
+
+def _plausible_units(largest: float, expected: PlausibleSize) -> list[str]:
+    """The units in which a largest side of ``largest`` file units is in ``expected``'s range."""
+    return [u for u, s in UNIT_SCALE.items() if expected.low <= largest * s <= expected.high]
+
+
+def check_units(
+    extents_m: np.ndarray, units: str, source: str, *, expected: PlausibleSize = HAND_HELD
+) -> None:
     """Warn (:class:`UnitsWarning`) when the largest side ``extents_m`` [m] looks like another unit.
 
     Parameters
@@ -60,29 +180,68 @@ def check_units(extents_m: np.ndarray, units: str, source: str) -> None:
         The unit the file was read in.
     source : str
         The file (or other origin) named in the warning.
+    expected : PlausibleSize
+        What the file holds, for the unit suggested (:func:`choose_units`).
     """
     largest = float(np.max(extents_m)) if np.size(extents_m) else 0.0
     low, high = PLAUSIBLE_EXTENT
     if largest == 0.0 or low <= largest <= high:
         return
     raw = largest / UNIT_SCALE[units]
-    # Suggest the unit that brings the size nearest (in log scale) to a typical hand tool.
-    better = sorted(
-        (u for u, s in UNIT_SCALE.items() if low <= raw * s <= high and u != units),
-        key=lambda u: abs(np.log(raw * UNIT_SCALE[u] / _TYPICAL_EXTENT)),
-    )
-    # (a cloud that is implausible in every unit, 5 km or 5 um across, has no better one to suggest)
-    hint = (
-        f"; as {better[0]!r} it would be {raw * UNIT_SCALE[better[0]]:.3g} m (pass units={better[0]!r})"
-        if better
-        else ""
-    )
+    better, plausible = choose_units(raw, expected=expected)
+    suggested = better if plausible and better != units else None
+    if suggested:
+        hint = (
+            f"; as {suggested!r} it would be {raw * UNIT_SCALE[suggested]:.3g} m (pass units={suggested!r})"
+        )
+    elif not plausible:  # a cloud 5 km or 5 um across has no better unit to suggest
+        hint = f"; no unit of {', '.join(UNIT_SCALE)} makes it {expected.low:g}-{expected.high:g} m"
+    else:  # plausible as read for ``expected``, though outside PLAUSIBLE_EXTENT
+        hint = ""
     warnings.warn(
-        f"{source}: largest side is {largest:.4g} m when read as {units!r}, outside the plausible "
-        f"{low}-{high} m" + hint,
-        UnitsWarning,
+        UnitsWarning(
+            f"{source}: largest side is {largest:.4g} m when read as {units!r}, outside the plausible "
+            f"{low}-{high} m" + hint,
+            source=source,
+            units=units,
+            largest=largest,
+            suggested=suggested,
+            expected=expected,
+        ),
+        stacklevel=4,
+    )
+
+
+def _file_scale(extents: np.ndarray, units: str, source: str, expected: PlausibleSize) -> float:
+    """Metres per unit of a file whose bounding-box sides are ``extents`` (3,) in its own unit: ``units``'s
+    (with a :class:`UnitsWarning` when implausible), or for ``"auto"`` the one :func:`choose_units` takes,
+    said by an :class:`AutoUnitsWarning`."""
+    largest = float(np.max(extents)) if np.size(extents) else 0.0
+    if units != AUTO:
+        check_units(np.asarray(extents) * UNIT_SCALE[units], units, source, expected=expected)
+        return UNIT_SCALE[units]
+    chosen, plausible = choose_units(largest, expected=expected)
+    metres = largest * UNIT_SCALE[chosen]
+    also = next((u for u in _plausible_units(largest, expected) if u != chosen), None)
+    if not plausible:
+        found = f" (no unit makes it {expected.low:g}-{expected.high:g} m; the nearest taken)"
+    elif also:
+        found = f" (as {also!r} it would be {largest * UNIT_SCALE[also]:.3g} m, plausible too)"
+    else:
+        found = ""
+    warnings.warn(
+        AutoUnitsWarning(
+            f"{source}: units 'auto' read it as {chosen!r}: largest side {metres:.3g} m" + found,
+            source=source,
+            units=chosen,
+            largest=metres,
+            plausible=plausible,
+            also=also,
+            expected=expected,
+        ),
         stacklevel=3,
     )
+    return UNIT_SCALE[chosen]
 
 
 def _existing(path: str | Path, valid: tuple[str, ...], what: str) -> tuple[Path, str]:
@@ -166,7 +325,9 @@ def _ply_vertices(path: Path) -> dict:
     return elements
 
 
-def load_points(path: str | Path, *, units: Units = "m") -> np.ndarray:
+def load_points(
+    path: str | Path, *, units: UnitsOrAuto = "m", expected: PlausibleSize = HAND_HELD
+) -> np.ndarray:
     """Load a point cloud, in metres.
 
     Parameters
@@ -176,8 +337,11 @@ def load_points(path: str | Path, *, units: Units = "m") -> np.ndarray:
         yields its vertices), ``.xyz`` / ``.txt`` / ``.csv`` (columns named ``x y z`` in a header line, or the
         first three columns), ``.npy`` (an ``(n, 3)`` array). A mesh file (``.stl``, ``.obj``, ``.off``,
         ``.glb``, ``.gltf``) yields its (merged) vertices.
-    units : {"m", "cm", "mm"}
-        Unit the file is written in.
+    units : {"m", "cm", "mm", "auto"}
+        Unit the file is written in; ``"auto"`` takes the one that makes it a plausible ``expected`` size
+        (:func:`choose_units`) and says which by an :class:`AutoUnitsWarning`.
+    expected : PlausibleSize
+        What the file holds, for ``"auto"`` and the unit a :class:`UnitsWarning` suggests.
 
     Returns
     -------
@@ -189,7 +353,7 @@ def load_points(path: str | Path, *, units: Units = "m") -> np.ndarray:
     InputError
         Missing file, unknown extension, parse failure, no points or non-finite coordinates.
     """
-    scale = unit_scale(units)
+    _check_units_arg(units)
     valid = POINT_CLOUD_EXTENSIONS + tuple(e for e in MESH_EXTENSIONS if e not in POINT_CLOUD_EXTENSIONS)
     path, extension = _existing(path, valid, "point cloud")
     if extension == ".ply":
@@ -200,20 +364,30 @@ def load_points(path: str | Path, *, units: Units = "m") -> np.ndarray:
             points = np.load(path, allow_pickle=False)
         except (OSError, ValueError) as error:
             raise InputError(f"cannot read point cloud file {str(path)!r}: {error}") from None
+        if not isinstance(points, np.ndarray):  # np.load reads a zip of arrays (.npz) whatever its name
+            names = list(points.files)
+            points.close()
+            raise InputError(
+                f"{str(path)!r} is an .npz archive (arrays {', '.join(names) or 'none'}), not one .npy array: "
+                "save the (n, 3) array with numpy.save, or rename it .npz and extract the array"
+            )
         if points.dtype.kind not in "fiu":
             raise InputError(f"{str(path)!r}: expected a numeric (n, 3) array, got dtype {points.dtype}")
     elif extension in MESH_EXTENSIONS:
-        return load_mesh(path, units=units).vertices.copy()
+        return load_mesh(path, units=units, expected=expected).vertices.copy()
     else:
         names, table = _read_table(path)
         points = _xyz_columns(names, table, path)
-    points = _finite_points(points, path) * scale
-    check_units(np.ptp(points, axis=0), units, str(path))
-    return points
+    points = _finite_points(points, path)
+    return points * _file_scale(np.ptp(points, axis=0), units, str(path), expected)
 
 
 def load_labelled_points(
-    path: str | Path, label_field: str = "segmentation", *, units: Units = "m"
+    path: str | Path,
+    label_field: str = "segmentation",
+    *,
+    units: UnitsOrAuto = "m",
+    expected: PlausibleSize = HAND_HELD,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Load a point cloud with an integer label per point (e.g. the STARS ``point-cloud.ply`` part labels).
 
@@ -224,8 +398,11 @@ def load_labelled_points(
         line naming ``x``, ``y``, ``z`` and ``label_field``.
     label_field : str
         Name of the per-point label property.
-    units : {"m", "cm", "mm"}
-        Unit the file is written in.
+    units : {"m", "cm", "mm", "auto"}
+        Unit the file is written in; ``"auto"`` takes the one that makes it a plausible ``expected`` size
+        (:func:`choose_units`) and says which by an :class:`AutoUnitsWarning`.
+    expected : PlausibleSize
+        What the file holds, for ``"auto"`` and the unit a :class:`UnitsWarning` suggests.
 
     Returns
     -------
@@ -240,7 +417,7 @@ def load_labelled_points(
         As :func:`load_points`, or the label field is missing (the message lists the fields present) or not
         integral.
     """
-    scale = unit_scale(units)
+    _check_units_arg(units)
     path, extension = _existing(path, (".ply", ".xyz", ".txt", ".csv"), "labelled point cloud")
     if extension == ".ply":
         vertex = _ply_vertices(path)["vertex"]
@@ -257,8 +434,8 @@ def load_labelled_points(
     labels = np.asarray(labels)
     if not np.all(np.isfinite(labels)) or np.any(labels != np.round(labels)):
         raise InputError(f"{str(path)!r}: field {label_field!r} is not integral")
-    points = _finite_points(points, path) * scale
-    check_units(np.ptp(points, axis=0), units, str(path))
+    points = _finite_points(points, path)
+    points = points * _file_scale(np.ptp(points, axis=0), units, str(path), expected)
     return points, labels.astype(np.int64)
 
 
@@ -302,7 +479,9 @@ def _ply_mesh(path: Path) -> trimesh.Trimesh:
     return trimesh.Trimesh(vertices, faces, face_colors=face_colors, process=True)
 
 
-def load_mesh(path: str | Path, *, units: Units = "m") -> trimesh.Trimesh:
+def load_mesh(
+    path: str | Path, *, units: UnitsOrAuto = "m", expected: PlausibleSize = HAND_HELD
+) -> trimesh.Trimesh:
     """Load a triangle mesh, in metres.
 
     Parameters
@@ -311,8 +490,11 @@ def load_mesh(path: str | Path, *, units: Units = "m") -> trimesh.Trimesh:
         ``.stl``, ``.obj``, ``.ply`` (read by a strict reader of our own that keeps per-face colours and
         accepts any extra property; polygons are fan-triangulated), ``.off``, ``.glb`` / ``.gltf`` (every
         geometry of the scene, with its node transform, concatenated into one mesh).
-    units : {"m", "cm", "mm"}
-        Unit the file is written in.
+    units : {"m", "cm", "mm", "auto"}
+        Unit the file is written in; ``"auto"`` takes the one that makes it a plausible ``expected`` size
+        (:func:`choose_units`) and says which by an :class:`AutoUnitsWarning`.
+    expected : PlausibleSize
+        What the file holds, for ``"auto"`` and the unit a :class:`UnitsWarning` suggests.
 
     Returns
     -------
@@ -325,7 +507,7 @@ def load_mesh(path: str | Path, *, units: Units = "m") -> trimesh.Trimesh:
     InputError
         Missing file, unknown extension, parse failure, no faces, or non-finite vertices.
     """
-    scale = unit_scale(units)
+    _check_units_arg(units)
     path, extension = _existing(path, MESH_EXTENSIONS, "mesh")
     if extension == ".ply":
         mesh = _ply_mesh(path)
@@ -346,27 +528,33 @@ def load_mesh(path: str | Path, *, units: Units = "m") -> trimesh.Trimesh:
     if len(mesh.faces) == 0:
         raise InputError(f"{str(path)!r}: the mesh has no faces")
     _finite_points(mesh.vertices, path)
+    scale = _file_scale(mesh.extents, units, str(path), expected)
     if scale != 1.0:
         mesh.apply_scale(scale)
-    check_units(mesh.extents, units, str(path))
     return mesh
 
 
 def load_surface_points(
-    path: str | Path, *, units: Units = "m", n: int = 2000, rng: np.random.Generator
+    path: str | Path,
+    *,
+    units: UnitsOrAuto = "m",
+    n: int = 2000,
+    rng: np.random.Generator,
+    expected: PlausibleSize = HAND_HELD,
 ) -> tuple[np.ndarray, bool]:
     """Points (k, 3) [m] of a part file and whether they were sampled: a mesh (with faces) gives ``n``
     points uniformly by area on its surface, as a scan of it would (its vertices alone say little: a box has
-    8); a point cloud (including a PLY without faces) is read as it is."""
+    8); a point cloud (including a PLY without faces) is read as it is. ``units`` and ``expected`` as in
+    :func:`load_points`."""
     from .library import sample_faces  # the library imports this module
 
     path = Path(path)
     if path.suffix.lower() in MESH_EXTENSIONS:
         try:
-            mesh = load_mesh(path, units=units)
+            mesh = load_mesh(path, units=units, expected=expected)
         except InputError:
             if path.suffix.lower() != ".ply":
                 raise
         else:
             return sample_faces(mesh, np.arange(len(mesh.faces)), n, rng), True
-    return load_points(path, units=units), False
+    return load_points(path, units=units, expected=expected), False
