@@ -292,7 +292,9 @@ class Scenario:
         centre = np.asarray(self.table.offset[:2], dtype=float)
         for i, part in enumerate(self.parts):
             lo, hi = part.footprint(self.mesh_bounds(part) if part.geometry == "mesh" else None)
-            corners = [np.array([centre[0] + x, centre[1] + y, top]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+            corners = [
+                np.array([centre[0] + x, centre[1] + y, top]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+            ]
             for corner in corners:
                 if not any(_in_view(camera, corner) for camera in cameras):
                     names = ", ".join(camera.name for camera in cameras)
