@@ -159,3 +159,20 @@ def test_a_prism_and_its_45_degree_diamond_have_the_same_proportions(e2):
 def test_proportions_of_an_oblong_section_are_its_own_scales():
     oblong = make_sq(scales=(0.01, 0.04, 0.05), exponents=(0.3, 1.6), taper=(0.0, 0.0))  # a1/a2 < 0.6
     np.testing.assert_allclose(proportion_scales(oblong), canonical(oblong).scales, rtol=EXACT_TOL)
+
+
+#: Proportion scales either side of e2 = 1 differ by at most this (relative): they are continuous there.
+CONTINUITY_RTOL = 0.01
+
+
+@pytest.mark.parametrize("ratio", [0.7, 0.8, 0.95])
+def test_proportions_are_continuous_across_e2_equal_1(ratio):
+    """A rod fitted at e2 = 0.999 or 1.001 is the same rod; a jump here made the handle's proportions (and
+    the ranking) depend on the fit's random start."""
+    below, above = (
+        make_sq(scales=(0.01 * ratio, 0.01, 0.17), exponents=(0.1, e2), taper=(0.0, 0.0))
+        for e2 in (0.999, 1.001)
+    )
+    np.testing.assert_allclose(
+        np.sort(proportion_scales(below)), np.sort(proportion_scales(above)), rtol=CONTINUITY_RTOL
+    )

@@ -36,6 +36,12 @@ ROUND_SECTION_TOL = 0.05
 """|e2 - 1| up to which a cross-section with a1 ~ a2 counts as round (any turn about z is a symmetry)."""
 EQUIVALENT_RATIO_MIN = 0.6
 """min(a1, a2) / max(a1, a2) from which the 45-degree form with e2' = 2 - e2 is considered."""
+SQUARE_RATIO = 0.9
+"""From this min(a1, a2) / max(a1, a2) a section is square enough for the 45-degree form to be taken in full
+for its proportions (:func:`proportion_scales`)."""
+PROPORTION_E2_RAMP = 0.1
+"""Width of the e2 range above 1 over which :func:`proportion_scales` moves to the 45-degree form (where
+c(e2) is within 3% of 1, so the ramp costs little)."""
 
 _FLIP_X = np.diag([1.0, -1.0, -1.0])  # 180 degrees about x: z -> -z
 _SWAP_XY = np.array(
@@ -130,17 +136,23 @@ def proportion_scales(sq: Superquadric) -> np.ndarray:
 
     A square prism (e2 ~ 0) and the same prism turned 45 degrees about its axis (e2 ~ 2, a diamond of
     half-width sqrt 2 times larger) are the same surface; which of the two a fit lands in depends on where
-    it started, so the part's placement would decide its proportions. With a1/a2 in the near-equivalence's
-    range and e2 > 1 this returns the 45-degree form's ``(c min(a1, a2), c min(a1, a2), a3)``, else the
-    canonical scales.
+    it started, so the part's placement would decide its proportions. For e2 > 1 the result moves from the
+    canonical scales to the 45-degree form's ``(c min(a1, a2), c min(a1, a2), a3)`` with a weight that
+    ramps up over e2 in (1, 1 + :data:`PROPORTION_E2_RAMP`) and over a1/a2 in (:data:`EQUIVALENT_RATIO_MIN`,
+    :data:`SQUARE_RATIO`): the full form for a near-square section, the canonical scales for an oblong one,
+    and continuous in between, so a cylinder fitted at e2 = 0.999 or at 1.001 has the same proportions (at
+    e2 = 1 the form of a round section is the section itself, c(1) = 1).
     """
     base = canonical(sq)
     a1, a2, a3 = base.scales.tolist()
     e2 = float(base.exponents[1])
-    if e2 > 1.0 and min(a1, a2) / max(a1, a2) >= EQUIVALENT_RATIO_MIN:
-        side = _equivalence_factor(e2) * min(a1, a2)
-        return np.array([side, side, a3])
-    return base.scales.copy()
+    ratio = min(a1, a2) / max(a1, a2)
+    squareness = np.clip((ratio - EQUIVALENT_RATIO_MIN) / (SQUARE_RATIO - EQUIVALENT_RATIO_MIN), 0.0, 1.0)
+    weight = float(np.clip((e2 - 1.0) / PROPORTION_E2_RAMP, 0.0, 1.0) * squareness)
+    if weight == 0.0:
+        return base.scales.copy()
+    side = _equivalence_factor(e2) * min(a1, a2)
+    return (1.0 - weight) * base.scales + weight * np.array([side, side, a3])
 
 
 def _new_z(new_z: int) -> np.ndarray:
