@@ -243,7 +243,10 @@ class ToolConstructionEnv(ManipulationEnv):
             )
         self.fixture = make_fixture(self.scenario.fixture)
         self.fixture.add_to(self.model.worldbody, self.table_offset)
-        if self.fixture.sleeping:
+        if self.fixture.sleeping and not self._has_tendon_equality():
+            # MuJoCo 3.9 cannot put a tree to sleep that a tendon equality touches (mj_wakeEquality raises),
+            # and some grippers couple their fingers so (the Robotiq ones of the IIWA, the Jaco's three
+            # fingers): with those the beans are simulated awake, which is slower, not different.
             enable_sleeping(self.model.root)
         # Still air. robosuite's arena turns on MuJoCo's fluid model (air: density 1.2, viscosity 2e-5), which
         # sizes each body's drag from its equivalent inertia box. The Rethink gripper's finger tips carry a
@@ -402,6 +405,10 @@ class ToolConstructionEnv(ManipulationEnv):
         if not (self.fixture.success(data) and self.tool_intact()):
             return False
         return self.scenario.task != "strike" or bool(self.magnets.engaged_mask().any())
+
+    def _has_tendon_equality(self) -> bool:
+        equality = self.model.root.find("equality")
+        return equality is not None and equality.find("tendon") is not None
 
     def reward(self, action=None) -> float:
         """``reward_scale`` on success, else 0, or with ``reward_shaping`` the staged reward of
