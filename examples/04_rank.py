@@ -32,26 +32,23 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    from toolmacgyver import planner
-    from toolmacgyver.build import PARK_OFFSET, known_attachments, reference_components
-    from toolmacgyver.control import Arm, Pose, make_env, move_to
+    from toolmacgyver.build import BuildOptions, initial_scene, look, make_build_env, rank_seen
     from toolmacgyver.planner.report import format_ranking
-    from toolmacgyver.sim.perception import perceive
+    from toolmacgyver.scenario import load_scenario
     from toolmacgyver.viz import Recorder
 
-    rng = np.random.default_rng(args.seed)
-    env = make_env("ToolConstructionEnv", args.robot, scenario=args.scenario, seed=args.seed)
+    # Exactly what `toolmacgyver build` does before its first attempt, so the ranking is the build's.
+    spec = load_scenario(args.scenario)
+    env = make_build_env(spec, BuildOptions(robot=args.robot, attachments=args.attachments, seed=args.seed))
     args.out.mkdir(parents=True, exist_ok=True)
     try:
-        env.reset()
-        arm = Arm(env)
-        move_to(env, Pose(env.table_offset + np.asarray(PARK_OFFSET), arm.site_pose.quat_wxyz), arm=arm)
+        initial_scene(env, args.seed)  # the seed's placement, the arm parked out of the cameras' view
+        rng = np.random.default_rng(args.seed)
         with Recorder(args.out / "04_rank.rrd", contact_sheet=False, recording_id="04_rank") as recorder:
-            seen = perceive(env, rng=rng)
+            seen = look(env, rng=rng)  # render, segment, fuse the views: one cloud per part
             recorder.on_perception(env, seen)
-            reference = reference_components(env.scenario, rng=rng)  # R: grasp part first
-            attachments = known_attachments(env) if args.attachments == "known" else None
-            ranking = planner.rank(reference, seen.clouds, attachments=attachments, rng=rng)
+            # fit SQs to the clouds and to the reference tool R, then Algorithms 1 and 2
+            ranking = rank_seen(spec, env, seen, args.attachments, rng=rng)
             recorder.on_ranking(ranking)
     finally:
         env.close()
