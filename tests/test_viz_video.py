@@ -46,8 +46,8 @@ def test_video_writer_rejects_bad_paths_frames_and_rates(tmp_path):
 def test_contact_sheet_has_a_row_per_attempt_captioned_by_outcome(tmp_path):
     first, last = _frames(2)
     rows = [
-        SheetRow(first, last, "attempt 1: B + C FAILED", False),
-        SheetRow(first, last, "attempt 2 ok", True),
+        SheetRow(first, last, "1: B+C FAILED", False),
+        SheetRow(first, last, "2: ok", True),
     ]
     path = contact_sheet(rows, tmp_path / "sheet.png", caption_height=20)
     with Image.open(path) as image:
@@ -60,6 +60,23 @@ def test_contact_sheet_has_a_row_per_attempt_captioned_by_outcome(tmp_path):
     )  # the last frame, untouched pixel
     with pytest.raises(InputError, match="at least one attempt"):
         contact_sheet([], tmp_path / "empty.png")
+
+
+def test_a_long_caption_is_wrapped_not_cut(tmp_path):
+    """A failure's reason can be long: the caption band grows by a line per wrap and the frames move down."""
+    from PIL import ImageDraw
+
+    first, last = _frames(2)
+    reason = "attach: unreachable: IK left 36.9 mm / 1.1 deg (stalled after 27 iterations) (during carry)"
+    rows = [SheetRow(first, last, reason, False), SheetRow(first, last, "2: ok", True)]
+    path = contact_sheet(rows, tmp_path / "sheet.png", caption_height=20)
+    with Image.open(path) as image:
+        sheet = np.asarray(image.convert("RGB"))
+    per_line = int((2 * 64 - 12) // ImageDraw.Draw(Image.new("RGB", (1, 1))).textlength("x"))
+    lines = -(-len(reason) // per_line)  # at least this many
+    band = sheet.shape[0] - 2 * 48 - 20  # the first row's band: all but the two frames and the second band
+    assert band >= 20 + (lines - 1) * 12
+    np.testing.assert_array_equal(sheet[band + 30, 64 + 40], last[30, 40])  # the frames sit under the band
 
 
 MODEL = """

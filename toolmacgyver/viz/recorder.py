@@ -420,8 +420,7 @@ class Recorder:
 
 def _caption(attempt) -> str:
     outcome = "SUCCESS" if attempt.success else f"FAILED: {attempt.reason}"
-    text = f"{attempt_label(attempt)}  {outcome}"
-    return text if len(text) <= 90 else text[:87] + "..."
+    return f"{attempt_label(attempt)}  {outcome}"  # the contact sheet wraps it
 
 
 def _jpeg(frame: np.ndarray) -> bytes:

@@ -258,25 +258,35 @@ class SheetRow:
 
 
 def contact_sheet(rows: Sequence[SheetRow], path: str | Path, *, caption_height: int = 22) -> Path:
-    """A PNG with one row per attempt (first frame | last frame) under a caption coloured by the outcome."""
+    """A PNG with one row per attempt (first frame | last frame) under a caption coloured by the outcome;
+    a caption longer than the row is wrapped onto more lines (``caption_height`` [px] is one line's band)."""
+    import textwrap
+
     from PIL import Image, ImageDraw
 
     if not rows:
         raise InputError("a contact sheet needs at least one attempt")
     height, width = rows[0].first.shape[:2]
-    sheet = Image.new("RGB", (2 * width, len(rows) * (height + caption_height)), (255, 255, 255))
+    measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    per_line = max(10, int((2 * width - 12) // max(measure.textlength("x"), 1.0)))
+    captions = [textwrap.wrap(row.caption, per_line) or [""] for row in rows]
+    line_height = caption_height - 8
+    bands = [caption_height + (len(lines) - 1) * line_height for lines in captions]
+    sheet = Image.new("RGB", (2 * width, sum(bands) + len(rows) * height), (255, 255, 255))
     draw = ImageDraw.Draw(sheet)
-    for k, row in enumerate(rows):
-        top = k * (height + caption_height)
+    top = 0
+    for row, lines, band in zip(rows, captions, bands, strict=True):
         color = SUCCESS_COLOR if row.success else FAILURE_COLOR
-        draw.rectangle([0, top, 2 * width, top + caption_height - 1], fill=color)
-        draw.text((6, top + 5), row.caption, fill=(255, 255, 255))
+        draw.rectangle([0, top, 2 * width, top + band - 1], fill=color)
+        for i, line in enumerate(lines):
+            draw.text((6, top + 5 + i * line_height), line, fill=(255, 255, 255))
         for j, frame in enumerate((row.first, row.last)):
             image = Image.fromarray(np.asarray(frame, dtype=np.uint8))
             if image.size != (width, height):
                 image = image.resize((width, height))
-            sheet.paste(image, (j * width, top + caption_height))
-            draw.text((j * width + 6, top + caption_height + 4), ("start", "end")[j], fill=(255, 255, 255))
+            sheet.paste(image, (j * width, top + band))
+            draw.text((j * width + 6, top + band + 4), ("start", "end")[j], fill=(255, 255, 255))
+        top += band + height
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     sheet.save(path, compress_level=SHEET_PNG_LEVEL)  # zlib level 1: a third of the default's time
