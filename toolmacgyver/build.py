@@ -60,7 +60,7 @@ class BuildOptions:
     Attributes
     ----------
     robot : str
-        ``"Panda"`` or ``"Sawyer"``.
+        A robot with a MINK_ARM_IK config in ``controllers/`` (``"Panda"``, ``"Sawyer"``).
     attachments : "known" or "unknown"
         Whether the planner knows where the magnets are (paper, section V.B).
     seed : int
@@ -78,8 +78,13 @@ class BuildOptions:
     out_dir: Path = Path("logs/build")
 
     def __post_init__(self) -> None:
-        if self.robot not in ("Panda", "Sawyer"):
-            raise InputError(f"robot must be 'Panda' or 'Sawyer', got {self.robot!r}")
+        from .control.controller import available_robots
+
+        robots = available_robots()
+        if self.robot not in robots:
+            raise InputError(
+                f"robot {self.robot!r} has no MINK_ARM_IK controller config; robots with one: {', '.join(robots)}"
+            )
         if self.attachments not in ("known", "unknown"):
             raise InputError(f"attachments must be 'known' or 'unknown', got {self.attachments!r}")
         if self.max_attempts is not None and (

@@ -21,7 +21,9 @@ def register(subparsers) -> None:
         "attempt is written to <out>/attempts.jsonl as it ends.",
     )
     parser.add_argument("scenario", help="hammer, spoon, spatula, or a path to a scenario .toml")
-    parser.add_argument("--robot", choices=("Panda", "Sawyer"), default="Panda")
+    parser.add_argument(
+        "--robot", default="Panda", help="a robot with a controller config in controllers/ (Panda, Sawyer)"
+    )
     parser.add_argument(
         "--attachments",
         choices=("known", "unknown"),

@@ -12,7 +12,9 @@ def register(subparsers) -> None:
         help="the main job: build and test a hammer (Panda, known attachments), outputs in logs/demo",
         description="Run `toolmacgyver build hammer --attachments known` headless and say where its outputs are.",
     )
-    parser.add_argument("--robot", choices=("Panda", "Sawyer"), default="Panda")
+    parser.add_argument(
+        "--robot", default="Panda", help="a robot with a controller config in controllers/ (Panda, Sawyer)"
+    )
     parser.add_argument("--out", type=Path, default=Path("logs/demo"), help="output folder")
     parser.set_defaults(func=run)
 

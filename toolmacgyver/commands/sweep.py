@@ -63,9 +63,10 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..control.controller import available_robots
     from ..errors import InputError
     from ..scenario import load_scenario
-    from ..sweep import ATTACHMENTS, ROBOTS, expand, format_table, parse_choices, parse_seeds, run_sweep
+    from ..sweep import ATTACHMENTS, expand, format_table, parse_choices, parse_seeds, run_sweep
     from ..sweep.cases import scenario_key
     from ..sweep.sweep import check_timeout, prepare_out
 
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         load_scenario(scenario)  # a bad spec is one error now, not one per build
     cases = expand(
         list(dict.fromkeys(scenario_key(s) for s in args.scenarios)),
-        parse_choices(args.robots, "--robots", ROBOTS),
+        parse_choices(args.robots, "--robots", available_robots()),
         parse_choices(args.attachments, "--attachments", ATTACHMENTS),
         parse_seeds(args.seeds),
         max_attempts=args.max_attempts,

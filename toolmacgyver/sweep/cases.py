@@ -10,6 +10,13 @@ from typing import Any
 from ..errors import InputError
 
 ROBOTS: tuple[str, ...] = ("Panda", "Sawyer")
+"""The default robots of a sweep; any robot with a MINK_ARM_IK config may be given."""
+
+
+def _robots() -> tuple[str, ...]:
+    from ..control.controller import available_robots  # imports robosuite: only once a case is made
+
+    return available_robots()
 ATTACHMENTS: tuple[str, ...] = ("known", "unknown")
 #: More seeds than this in one sweep is almost certainly a typo (``0-100000``).
 MAX_SEEDS = 100_000
@@ -41,8 +48,9 @@ class SweepCase:
     record: bool = False
 
     def __post_init__(self) -> None:
-        if self.robot not in ROBOTS:
-            raise InputError(f"robot {self.robot!r} is not one of {', '.join(ROBOTS)}")
+        robots = _robots()
+        if self.robot not in robots:
+            raise InputError(f"robot {self.robot!r} is not one of {', '.join(robots)}")
         if self.attachments not in ATTACHMENTS:
             raise InputError(f"attachments {self.attachments!r} is not one of {', '.join(ATTACHMENTS)}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
