@@ -309,3 +309,31 @@ def test_reading_a_file_that_is_not_a_recording_is_a_clear_error(tmp_path):
         read_recording(bad)
     with pytest.raises(InputError, match="no recording"):
         read_recording(tmp_path / "missing.rrd")
+
+
+def test_the_default_blueprint_frames_the_table_when_it_is_known():
+    """The 3D view opens looking at the table top from above the robot's side, at a distance that grows with
+    the table, instead of framing the whole arena (the parts as specks)."""
+    from toolmacgyver.viz.blueprint import build_blueprint
+
+    def world_eye(blueprint):
+        views = [blueprint.root_container]
+        while views:
+            view = views.pop()
+            if getattr(view, "origin", None) == "world" and hasattr(view, "properties"):
+                return view.properties.get("EyeControls3D")
+            views.extend(getattr(view, "contents", []) or [])
+        raise AssertionError("no world view")
+
+    assert world_eye(build_blueprint()) is None  # nothing known: the viewer frames what is logged
+    small = world_eye(build_blueprint(table_top=(0.0, 0.0, 0.8), table_half_extent=0.4))
+    large = world_eye(build_blueprint(table_top=(0.0, 0.0, 0.8), table_half_extent=0.8))
+    assert small is not None and large is not None
+
+    def where(eye, field):
+        return np.asarray(getattr(eye, field).as_arrow_array().to_pylist()[0])
+
+    np.testing.assert_allclose(where(small, "look_target"), [0.0, 0.0, 0.8])
+    near, far = (np.linalg.norm(where(e, "position") - [0.0, 0.0, 0.8]) for e in (small, large))
+    assert 0.5 < near < 1.5 and far == pytest.approx(2 * near)  # about a metre from a 0.8 m table
+    assert where(small, "position")[2] > 0.8 and where(small, "position")[0] < 0.0  # above, robot's side

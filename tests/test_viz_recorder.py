@@ -138,7 +138,9 @@ def test_video_and_contact_sheet_of_a_real_run(recorded):
     assert outputs.video_frames == (STEPS_BEFORE + STEPS_AFTER) // VIDEO_EVERY
     assert count_frames(outputs.video) == outputs.video_frames
     with Image.open(outputs.contact_sheet) as sheet:
-        assert sheet.size == (2 * FRAME_SIZE[0], FRAME_SIZE[1] + 22)  # one attempt, first | last
+        width, height = sheet.size  # one attempt, first | last, under its caption (wrapped: 14 px a line)
+        assert width == 2 * FRAME_SIZE[0] and height >= FRAME_SIZE[1] + 22
+        assert (height - FRAME_SIZE[1] - 22) % 14 == 0
     assert outputs.contact_sheet.parent == outputs.recording.parent
 
 

@@ -233,7 +233,9 @@ class Recorder:
         self.attach(env)
         self._colors = part_colors(list(env.parts) if hasattr(env, "parts") else perception.clouds)
         cameras = log_perception(self.stream, perception, colors=self._colors)
-        self.stream.send_blueprint(build_blueprint(cameras))
+        table = getattr(env, "table_offset", None)
+        half = float(max(getattr(env, "table_full_size", (0.8, 0.8))[:2])) / 2.0
+        self.stream.send_blueprint(build_blueprint(cameras, table_top=table, table_half_extent=half))
         checkpoint(self.stream)
         self._busy += time.perf_counter() - start
 
