@@ -1,6 +1,7 @@
-"""Figures of the arm control: mink IK time and accuracy, the MINK_ARM_IK controller's cost per env step
-(against robosuite's default OSC controller in the same run), and, with --physics, the hammer strike's
-peak magnet loads for B+C and B+D.
+"""Figures of the arm control: mink IK time and accuracy, the IK on the arm's kinematic chain against the same
+IK on the whole scene's model (the earlier implementation, in the same run), the MINK_ARM_IK controller's cost
+per env step (against robosuite's default OSC controller in the same run), and, with --physics, the hammer
+strike's peak magnet loads for B+C and B+D.
 
     .venv/bin/python benchmarks/control.py [--quick] [--physics] [--robots Panda Sawyer]
 """
@@ -47,6 +48,61 @@ def _ik_figures(env, targets: int, rng: np.random.Generator) -> dict:
         "unreachable_ms": 1e3 * (time.perf_counter() - t0),
         "unreachable_flagged": not unreachable.converged,
     }
+
+
+def _chain_vs_scene(task: str, robot: str, targets: int, rng: np.random.Generator) -> dict:
+    """Median ms per solve of the same reachable and unreachable targets by ArmIK on the arm's chain model
+    and by ArmIK on the whole scene's model (every part, bean and finger a frozen dof of the QP)."""
+    import copy
+
+    import mujoco
+
+    from toolmacgyver.control import ArmIK, make_env
+    from toolmacgyver.control import ik as ik_module
+
+    env = make_env(task, robot, seed=0)
+    env.reset()
+    model, controller = env.sim.model._model, env.robots[0].composite_controller
+
+    def whole_scene(model, site):  # what the solver worked on before: the env's model, sleeping off
+        scene = copy.copy(model)
+        scene.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        return scene
+
+    chain = ArmIK(model, controller.joints, controller.ik.site, rest=controller.ik.rest)
+    original = ik_module.kinematic_chain
+    ik_module.kinematic_chain = whole_scene
+    try:
+        scene = ArmIK(model, controller.joints, controller.ik.site, rest=controller.ik.rest)
+    finally:
+        ik_module.kinematic_chain = original
+    start = env.sim.data.qpos[chain.qpos_indices].copy()
+    goals = [
+        chain.forward(
+            np.clip(start + rng.uniform(-0.5, 0.5, start.shape), chain.lower + 0.05, chain.upper - 0.05)
+        )
+        for _ in range(targets)
+    ] + [chain.forward(start).translated([1.5, 0.0, 0.0])]  # one out of reach: a solve that runs to its end
+    out = {"nv_scene": int(scene.kinematics.nv), "nv_chain": int(chain.kinematics.nv)}
+    for name, solver in (("chain", chain), ("scene", scene)):
+        times, results = [], []
+        for goal in goals:
+            t0 = time.perf_counter()
+            results.append(solver.solve(goal, start))
+            times.append(time.perf_counter() - t0)
+        out[f"{name}_ms"] = 1e3 * float(np.median(times[:-1]))
+        out[f"{name}_unreachable_ms"] = 1e3 * times[-1]
+        out[f"{name}_converged"] = sum(r.converged for r in results[:-1])
+    out["same_q"] = max(
+        float(np.abs(a.q - b.q).max())
+        for a, b in zip(
+            [chain.solve(g, start) for g in goals[:-1]],
+            [scene.solve(g, start) for g in goals[:-1]],
+            strict=True,
+        )
+    )
+    env.close()
+    return out
 
 
 class _Timed:
@@ -167,6 +223,19 @@ def main() -> None:
             f"{f['err_mm_median']:10.3f} {f['err_mm_max']:7.3f} {f['unreachable_ms']:10.1f} "
             f"{f['unreachable_flagged']!s:>5}"
         )
+    print()
+    print(
+        f"{'task':24} {'robot':7} {'nv scene':>8} {'chain ms':>8} {'scene ms':>8} {'ratio':>6} "
+        f"{'unreach chain/scene ms':>22} {'max |dq| rad (reachable)':>24}"
+    )
+    for task in ("ToolConstructionHammer", "ToolConstructionSpoon"):
+        for robot in args.robots:
+            f = _chain_vs_scene(task, robot, targets, rng)
+            unreach = f"{f['chain_unreachable_ms']:.0f} / {f['scene_unreachable_ms']:.0f}"
+            print(
+                f"{task:24} {robot:7} {f['nv_scene']:8d} {f['chain_ms']:8.2f} {f['scene_ms']:8.2f} "
+                f"{f['scene_ms'] / f['chain_ms']:6.1f} {unreach:>22} {f['same_q']:24.2e}"
+            )
     print()
     print(
         f"{'robot':8} {'MINK ms/step':>12} {'OSC ms/step':>12} {'ratio':>6} {'IK in step ms':>14} {'track mm':>9}"
