@@ -44,3 +44,20 @@ def test_the_beans_sleep_unless_the_gripper_has_a_tendon_equality(robot, sleeps)
         assert bool(model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP) == sleeps
     finally:
         env.close()
+
+
+def test_domain_randomization_works_without_colour_randomisation():
+    """robosuite's TextureModder asserts MuJoCo 3.1.1; the README says to pass randomize_color=False."""
+    from robosuite.wrappers import DomainRandomizationWrapper
+
+    env = robosuite.make(
+        "ToolConstructionHammer", robots="Panda", has_renderer=False, has_offscreen_renderer=True,
+        use_camera_obs=False, seed=0,
+    )  # fmt: skip
+    try:
+        wrapped = DomainRandomizationWrapper(env, randomize_color=False, seed=0)
+        wrapped.reset()
+        _, reward, _, _ = wrapped.step(np.zeros(env.action_dim))
+        assert reward == 0.0
+    finally:
+        env.close()
