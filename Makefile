@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.toolmacgyver-installed
 export OPENBLAS_NUM_THREADS ?= 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-fast lint format bench doctor clean-venv
+.PHONY: install demo test test-fast lint format bench doctor clean-venv examples-images
 
 $(STAMP): setup.cfg setup.py pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -44,3 +44,10 @@ bench: $(STAMP)
 
 clean-venv:
 	rm -rf $(VENV)
+
+# Re-make the walkthrough's pictures from the scripts themselves (examples/README.md shows them).
+examples-images: $(STAMP)
+	@for script in examples/01_*.py examples/02_*.py examples/03_*.py examples/04_*.py; do \
+		$(BIN)/python $$script || exit 1; done
+	$(BIN)/python examples/05_build.py --max-attempts 2
+	cp logs/examples/0*.png examples/images/
