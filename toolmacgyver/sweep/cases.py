@@ -17,6 +17,8 @@ def _robots() -> tuple[str, ...]:
     from ..control.controller import available_robots  # imports robosuite: only once a case is made
 
     return available_robots()
+
+
 ATTACHMENTS: tuple[str, ...] = ("known", "unknown")
 #: More seeds than this in one sweep is almost certainly a typo (``0-100000``).
 MAX_SEEDS = 100_000
