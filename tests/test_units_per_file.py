@@ -217,17 +217,20 @@ def test_fit_with_a_unit_suffix_and_with_auto_equals_the_metres_fit(metres, mixe
     )
 
 
-def test_an_implausible_size_without_auto_is_one_line_naming_the_file(metres, mixed, capsys):
+def test_a_unit_mistake_is_refused_in_one_line_naming_the_file_and_the_fix(metres, mixed, capsys):
+    """A cloud in mm read as metres: a "tool" of hundreds of metres is no result (exit 2, not a fit)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        assert main(["fit", mixed["rod"], "--json"]) == 0  # warned, not refused, as before
+        assert main(["fit", mixed["rod"], "--json"]) == 2
     assert not caught
     captured = capsys.readouterr()
-    json.loads(captured.out)
+    assert captured.out == ""
     line = captured.err.strip()
     assert len(line.splitlines()) == 1 and "Traceback" not in line and "warnings.warn" not in line
     side = 1000 * _largest_side(metres["rod"])  # [mm], read as m
-    assert line.startswith(f"warning: {mixed['rod']}: largest side {side:.4g} m read in m, outside")
+    assert line.startswith(
+        f"toolmacgyver fit: error: {mixed['rod']}: largest side {side:.4g} m read in m, outside"
+    )
     assert line.endswith(
         f"in mm it is {side:.4g} mm ({side / 1000:.4g} m): give {mixed['rod']}:mm or --units auto"
     )

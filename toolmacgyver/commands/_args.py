@@ -135,8 +135,10 @@ def _units_line(warning: Warning) -> tuple[str, str] | None:
 @contextmanager
 def units_said(notes: list[str] | None = None, *, echo: bool = True) -> Iterator[dict[str, str]]:
     """Load files inside: each units warning of the loaders (the unit ``auto`` chose, a size implausible in
-    the unit given) is one line on stderr (``note: ...`` / ``warning: ...``; stdout stays clean for
-    ``--json``), not a Python warning with its source line. Other warnings are shown as before.
+    every unit) is one line on stderr (``note: ...`` / ``warning: ...``; stdout stays clean for ``--json``),
+    not a Python warning with its source line. A size implausible in the unit given but plausible in another
+    is a unit mistake: :class:`InputError` naming the file and the fix (``FILE:mm`` or ``--units auto``),
+    once the block is done. Other warnings are shown as before.
 
     Parameters
     ----------
@@ -154,6 +156,7 @@ def units_said(notes: list[str] | None = None, *, echo: bool = True) -> Iterator
 
     chosen: dict[str, str] = {}
     caught: list[warnings.WarningMessage] = []
+    mistakes: list[str] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", UnitsWarning)
@@ -167,7 +170,12 @@ def units_said(notes: list[str] | None = None, *, echo: bool = True) -> Iterator
                 continue
             if isinstance(record.message, AutoUnitsWarning):
                 chosen[record.message.source] = record.message.units
+            elif getattr(record.message, "suggested", None) is not None:
+                mistakes.append(line[1])  # another unit makes it plausible: a unit mistake, refused below
+                continue
             if echo:
                 print(f"{line[0]}: {line[1]}", file=sys.stderr)
             if notes is not None:
                 notes.append(line[1])
+    if mistakes:  # e.g. a cloud in mm read as metres: a 200 m "tool" is no result
+        raise InputError(mistakes[0])
