@@ -161,7 +161,8 @@ def _step_figures(robot: str, steps: int) -> dict:
 
 
 def _strike_figures(robot: str, seeds: list[int]) -> list[dict]:
-    from toolmacgyver.control import Arm, attach, make_env, pick, strike
+    from toolmacgyver.control import Arm, attach, make_env, pick
+    from toolmacgyver.tasks.hammer.motion import strike
 
     rows = []
     for head in ("C", "D"):

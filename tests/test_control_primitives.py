@@ -8,7 +8,10 @@ import toolmacgyver  # noqa: F401  (registers the environments)
 from toolmacgyver.errors import InputError
 
 control = pytest.importorskip("toolmacgyver.control")
-from toolmacgyver.control import Arm, attach, make_env, pick, scoop, slide_and_lift, strike  # noqa: E402
+from toolmacgyver.control import Arm, attach, make_env, pick  # noqa: E402
+from toolmacgyver.tasks.hammer.motion import strike  # noqa: E402
+from toolmacgyver.tasks.spatula.motion import slide_and_lift  # noqa: E402
+from toolmacgyver.tasks.spoon.motion import scoop  # noqa: E402
 
 #: A pick lifts the part at least this high [m] (it is asked for 8 cm).
 PICK_RISE = 0.05

@@ -15,7 +15,6 @@ from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import (
     MAGNET_SURFACE_TOL,
     SCENARIO_DIR,
-    TASK_FIXTURE,
     CameraSpec,
     MagnetSpec,
     PartSpec,
@@ -27,6 +26,7 @@ from toolmacgyver.scenario import (
     scenario_names,
 )
 from toolmacgyver.scenario._locate import find_line
+from toolmacgyver.tasks import get_task, task_names
 
 NAMES = ("hammer", "spoon", "spatula")
 #: Clearance the shipped specs leave between any two footprints (parts and fixture) [m].
@@ -75,7 +75,7 @@ def test_shipped_spec_loads_with_four_parts_on_reach_and_apart(name):
     spec = load_scenario(name)
     assert spec.name == name and spec.source == SCENARIO_DIR / f"{name}.toml"
     assert spec.part_ids == ("A", "B", "C", "D")
-    assert spec.fixture.type == TASK_FIXTURE[spec.task]
+    assert spec.fixture.type == get_task(spec.task).fixture_type
     footprints = [part.footprint() for part in spec.parts] + [spec.fixture.footprint()]
     for part in spec.parts:
         p = part.placement
@@ -260,7 +260,7 @@ def test_missing_required_field(tmp_path):
 
 def test_bad_literal_lists_the_choices(tmp_path):
     path = _variant(tmp_path, 'task = "strike"', 'task = "hit"')
-    _expect(path, "scenario.task", "'hit'", "'strike', 'scoop', 'lift'")
+    _expect(path, "scenario.task", "'hit'", *(repr(name) for name in task_names()))
 
 
 def test_negative_size(tmp_path):

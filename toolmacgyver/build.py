@@ -492,7 +492,7 @@ def _attempt(
     from its magnet by its own weight loads an 8 N joint with about 9 N, so releasing and regrasping would
     break every tool before the test.
     """
-    from .control import Arm, attach, pick, skills
+    from .control import Arm, attach, pick
 
     started = time.perf_counter()
     handle, head = construction.parts[0], construction.parts[1]
@@ -538,7 +538,7 @@ def _attempt(
     attempt.seconds["build"] = round(time.perf_counter() - clock, 3)
     if built:
         clock = time.perf_counter()
-        attempt.success = stage(spec.task, skills.TESTS[spec.task](env, handle, arm=arm))
+        attempt.success = stage(spec.task, env.tool_task.run_test(env, handle, arm=arm))
         attempt.seconds["test"] = round(time.perf_counter() - clock, 3)
         if attempt.success:
             attempt.reason = "ok"

@@ -1,9 +1,9 @@
-"""Arm control for tool construction: mink IK, the ``MINK_ARM_IK`` robosuite controller, motions, building
-primitives and the tool tests.
+"""Arm control for tool construction: mink IK, the ``MINK_ARM_IK`` robosuite controller, motions and the building
+primitives (each task's test motion is the task's own: :mod:`toolmacgyver.tasks`).
 
 Importing this package registers the ``MINK_ARM_IK`` composite controller with robosuite::
 
-    from toolmacgyver.control import make_env, pick, attach, strike
+    from toolmacgyver.control import make_env, pick, attach
     env = make_env("ToolConstructionHammer", "Panda", seed=0)   # robosuite.make with MINK_ARM_IK
     env.reset()
     pick(env, "B")                                               # -> MotionResult(ok, reason, ...)
@@ -25,11 +25,9 @@ from .grasping import GraspPlan as GraspPlan
 from .grasping import GripperGeometry as GripperGeometry
 from .grasping import gripper_geometry as gripper_geometry
 from .grasping import plan_grasp as plan_grasp
-from .hammering import strike as strike
 from .ik import ArmIK as ArmIK
 from .ik import IKOptions as IKOptions
 from .ik import IKResult as IKResult
-from .lifting import slide_and_lift as slide_and_lift
 from .motions import Arm as Arm
 from .motions import MotionResult as MotionResult
 from .motions import close_gripper as close_gripper
@@ -46,7 +44,6 @@ from .primitives import pick as pick
 from .primitives import pick_tool as pick_tool
 from .primitives import release as release
 from .primitives import tool_parts as tool_parts
-from .scooping import scoop as scoop
 
 __all__ = [
     "CONTROLLER_DIR",
@@ -79,9 +76,6 @@ __all__ = [
     "plan_path",
     "plan_pick_for_attach",
     "release",
-    "scoop",
-    "slide_and_lift",
-    "strike",
     "tool_parts",
     "waypoints",
 ]

@@ -1,5 +1,6 @@
-"""Typed scenario specs: the reference tool, candidate parts with magnets, the table, cameras and the task
-fixture, read from ``tasks/*.toml`` and checked (see ``tasks/README.md`` for the file format).
+"""Typed scenario specs: the reference tool, candidate parts with magnets, the table, cameras and the task's
+fixture (its dataclass belongs to the task, :mod:`toolmacgyver.tasks`), read from ``tasks/*.toml`` and checked
+(see ``tasks/README.md`` for the file format).
 
 >>> from toolmacgyver.scenario import load_scenario
 >>> hammer = load_scenario("hammer")
@@ -22,15 +23,9 @@ from .parts import BoxSpec as BoxSpec
 from .parts import PartSpec as PartSpec
 from .parts import ScoopSpec as ScoopSpec
 from .placement import PlacementSpec as PlacementSpec
-from .scene import BowlFixture as BowlFixture
 from .scene import BuildSpec as BuildSpec
 from .scene import CameraSpec as CameraSpec
-from .scene import FixtureSpec as FixtureSpec
-from .scene import LettuceFixture as LettuceFixture
-from .scene import NailFixture as NailFixture
 from .scene import TableSpec as TableSpec
-from .spec import TASK_FIXTURE as TASK_FIXTURE
-from .spec import TASKS as TASKS
 from .spec import Scenario as Scenario
 
 __all__ = [
@@ -39,16 +34,10 @@ __all__ = [
     "MAGNET_SURFACE_TOL",
     "POLARITIES",
     "SCENARIO_DIR",
-    "TASKS",
-    "TASK_FIXTURE",
-    "BowlFixture",
     "BoxSpec",
     "BuildSpec",
     "CameraSpec",
-    "FixtureSpec",
-    "LettuceFixture",
     "MagnetSpec",
-    "NailFixture",
     "PartSpec",
     "PlacementSpec",
     "Scenario",

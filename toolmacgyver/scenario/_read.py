@@ -11,13 +11,14 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from ..tasks import all_tasks, task_names
 from . import _validate as check
 from ._validate import ScenarioError, join_path
 from .magnet import MagnetSpec
 from .parts import BoxSpec, PartSpec, ScoopSpec
 from .placement import PlacementSpec
-from .scene import FIXTURE_TYPES, BuildSpec, CameraSpec, TableSpec
-from .spec import TASKS, Scenario, check_fixture_type
+from .scene import BuildSpec, CameraSpec, TableSpec
+from .spec import Scenario, check_fixture_type
 
 #: Top-level tables of a spec file.
 TOP_REQUIRED = ("scenario", "parts", "fixture")
@@ -76,14 +77,13 @@ _read_part = _each(
 
 def _read_fixture(value: Any, path: str, task: Any) -> Any:
     data = check.table(value, path)
+    specs = {t.fixture_type: t.fixture_spec for t in all_tasks()}
     if "type" not in data:
-        raise ScenarioError(
-            "missing required field 'type'", path=path, allowed=", ".join(map(repr, FIXTURE_TYPES))
-        )
-    kind = check.literal(data["type"], join_path(path, "type"), tuple(FIXTURE_TYPES))
-    if task in TASKS:  # a wrong type says so before the fields of the wrong fixture do
+        raise ScenarioError("missing required field 'type'", path=path, allowed=", ".join(map(repr, specs)))
+    kind = check.literal(data["type"], join_path(path, "type"), tuple(specs))
+    if task in task_names():  # a wrong type says so before the fields of the wrong fixture do
         check_fixture_type(task, kind)
-    return _build(FIXTURE_TYPES[kind], data, path, always_required=("type",))
+    return _build(specs[kind], data, path, always_required=("type",))
 
 
 def scenario_from_dict(data: Mapping[str, Any], *, source: str | Path = "<dict>") -> Scenario:

@@ -11,21 +11,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
 
+from ..tasks import FixtureSpec, all_tasks, get_task, task_names
 from . import _validate as check
 from ._validate import ScenarioError, suggestion
 from ._validate import set_field as _set
 from .magnet import check_magnet_on_surface
 from .parts import MESH_SUFFIXES, PartSpec
-from .scene import FIXTURE_TYPES, BuildSpec, CameraSpec, FixtureSpec, TableSpec
+from .scene import BuildSpec, CameraSpec, TableSpec
 
-Task = Literal["strike", "scoop", "lift"]
-TASKS: tuple[str, ...] = get_args(Task)
-#: The fixture ``type`` each task is tested on.
-TASK_FIXTURE = {"strike": "nail", "scoop": "bowl", "lift": "lettuce"}
 NAME_PATTERN = r"[a-z0-9_-]+"
 LIBRARY_NAME_PATTERN = r"[a-z0-9_]+"
 #: A mesh reference tool is segmented into this many components (the paper's m = 2).
@@ -82,8 +79,9 @@ class Scenario:
     ----------
     name : str
         ``[a-z0-9_-]+``.
-    task : {"strike", "scoop", "lift"}
-        What the tool is tested on; decides the fixture type (``TASK_FIXTURE``).
+    task : str
+        What the tool is tested on: a registered :class:`toolmacgyver.tasks.ToolTask`'s name; decides the
+        fixture's type.
     reference_tool : str
         A :mod:`toolmacgyver.tools` library name, or a mesh path relative to the spec file (:meth:`resolve`).
     reference_params : Mapping
@@ -97,10 +95,10 @@ class Scenario:
     """
 
     name: str
-    task: Task
+    task: str
     reference_tool: str
     parts: tuple[PartSpec, ...]
-    fixture: FixtureSpec
+    fixture: FixtureSpec  # the task's [fixture] dataclass
     description: str = ""
     reference_params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}), hash=False)
     grasp_component: int = 0
@@ -113,7 +111,7 @@ class Scenario:
     def __post_init__(self) -> None:
         _set(self, "name", check.text(self.name, "scenario.name", pattern=NAME_PATTERN, allowed=NAME_PATTERN))
         _set(self, "description", check.text(self.description, "scenario.description"))
-        _set(self, "task", check.literal(self.task, "scenario.task", TASKS))
+        _set(self, "task", check_task(self.task))
         if self.source is not None:
             _set(self, "source", Path(self.source))
         self._check_reference()
@@ -239,11 +237,10 @@ class Scenario:
                     raise error.within(f"parts[{i}]") from None
 
     def _check_fixture(self) -> None:
-        if not isinstance(self.fixture, tuple(FIXTURE_TYPES.values())):
+        spec = get_task(self.task).fixture_spec
+        if not isinstance(self.fixture, spec):
             raise ScenarioError(
-                f"got {type(self.fixture).__name__}",
-                path="fixture",
-                allowed="NailFixture, BowlFixture, LettuceFixture",
+                f"got {type(self.fixture).__name__}", path="fixture", allowed=f"a {spec.__name__}"
             )
         check_fixture_type(self.task, self.fixture.type)
 
@@ -374,13 +371,26 @@ class Scenario:
         return scenario_from_dict(data, source=source)
 
 
+def check_task(task: Any) -> str:
+    """``task`` if a registered task has that name, else a :class:`ScenarioError` listing the names."""
+    names = task_names()
+    name = check.text(task, "scenario.task")
+    if name not in names:
+        raise ScenarioError(
+            f"unknown task {name!r}{suggestion(name, names)}",
+            path="scenario.task",
+            allowed=", ".join(map(repr, names)),
+        )
+    return name
+
+
 def check_fixture_type(task: str, fixture_type: str) -> None:
-    """Raise unless ``fixture_type`` is the one that tests ``task`` (``TASK_FIXTURE``)."""
-    if fixture_type != TASK_FIXTURE[task]:
+    """Raise unless ``fixture_type`` is the one that tests ``task`` (its :class:`toolmacgyver.tasks.ToolTask`)."""
+    if fixture_type != get_task(task).fixture_type:
         raise ScenarioError(
             f"{fixture_type!r} does not test task {task!r}",
             path="fixture.type",
-            allowed=", ".join(f"{kind!r} for {name!r}" for name, kind in TASK_FIXTURE.items()),
+            allowed=", ".join(f"{t.fixture_type!r} for {t.name!r}" for t in all_tasks()),
         )
 
 

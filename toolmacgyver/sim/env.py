@@ -2,11 +2,13 @@
 test the built tool on, and an overhead RGB-D camera.
 
 ``ToolConstructionEnv(robots, scenario=...)`` takes any scenario (a name in ``tasks/`` or a path to a spec);
-``ToolConstructionHammer``, ``ToolConstructionSpoon`` and ``ToolConstructionSpatula`` fix it. robosuite registers
-every subclass of its environments by class name, so ``robosuite.make("ToolConstructionHammer", robots="Panda")``
-works once :mod:`toolmacgyver` is imported. The lifecycle follows robosuite's (``_load_model``,
-``_setup_references``, ``_setup_observables``, ``_reset_internal``, ``reward``, ``_check_success``); the
-magnets act on every physics substep (see :mod:`toolmacgyver.sim.magnets`).
+each registered task (:mod:`toolmacgyver.tasks`) gets a subclass that fixes its shipped scenario
+(``ToolConstructionHammer``, ``ToolConstructionSpoon``, ``ToolConstructionSpatula`` ...), defined here when the
+task registers. robosuite registers every subclass of its environments by class name, so
+``robosuite.make("ToolConstructionHammer", robots="Panda")`` works once :mod:`toolmacgyver` is imported. The
+lifecycle follows robosuite's (``_load_model``, ``_setup_references``, ``_setup_observables``,
+``_reset_internal``, ``reward``, ``_check_success``); the magnets act on every physics substep (see
+:mod:`toolmacgyver.sim.magnets`).
 
 Rewards follow robosuite's manipulation tasks (``Lift``, ``Stack``): sparse by default (``reward_scale`` on
 success, else 0) and staged with ``reward_shaping=True``. The env does not know which construction is being
@@ -26,8 +28,8 @@ success  ``_check_success()``             REWARD_SUCCESS
 =======  ===============================  ==============================================================
 
 i.e. reach [0, 0.25], grasp [0.5, 1.0], engaged [1.25, 2.0], success 2.25. Task progress is the fraction of
-the fixture's success threshold reached: nail depth / ``success_depth``, beans carried / ``success_beans``,
-the leaf's height / ``success_height`` while it rests on a part. A weld that breaks switches off, so the
+the fixture's success threshold reached, as the task's fixture measures it (``Fixture.progress``: e.g. nail depth
+/ ``success_depth``, beans carried / ``success_beans``). A weld that breaks switches off, so the
 reward falls back to the grasp stage (and success is out of reach until the next reset). The reward is
 scaled by ``reward_scale / REWARD_SUCCESS``, so success gives ``reward_scale``; ``reward_scale=None`` leaves
 it unscaled.
@@ -46,8 +48,9 @@ from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import new_element
 from robosuite.utils.observables import Observable, sensor
 
+from .. import tasks
 from ..errors import InputError
-from .fixtures import BowlFixture, LettuceFixture, NailFixture, enable_sleeping, make_fixture
+from .fixtures import enable_sleeping
 from .grasp import GraspAssist
 from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
 from .magnets import Magnet, MagnetPair, MagnetSystem
@@ -175,6 +178,8 @@ class ToolConstructionEnv(ManipulationEnv):
                 "ToolConstructionEnv needs scenario=NAME or PATH (e.g. 'hammer' or 'my_task.toml')"
             )
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        #: The scenario's task (:class:`toolmacgyver.tasks.ToolTask`): its fixture, test and success check.
+        self.tool_task = tasks.get_task(self.scenario.task)
         self.use_object_obs = use_object_obs
         self._source_dir = Path(self.scenario.source).parent if self.scenario.source else None
         self.table_full_size = tuple(self.scenario.table.size)
@@ -241,7 +246,7 @@ class ToolConstructionEnv(ManipulationEnv):
                     solimp=WELD_SOLIMP,
                 )
             )
-        self.fixture = make_fixture(self.scenario.fixture)
+        self.fixture = self.tool_task.make_fixture(self.scenario.fixture)
         self.fixture.add_to(self.model.worldbody, self.table_offset)
         if self.fixture.sleeping and not self._has_tendon_equality():
             # MuJoCo 3.9 cannot put a tree to sleep that a tendon equality touches (mj_wakeEquality raises),
@@ -398,13 +403,13 @@ class ToolConstructionEnv(ManipulationEnv):
         return not any(event.kind == "broke" for event in self.magnets.events)
 
     def _check_success(self) -> bool:
-        """The fixture's check (nail driven, beans carried, lettuce lifted) with the tool in one piece: no magnet
+        """The fixture's check (the task's: nail driven, beans carried ...) with the tool in one piece: no magnet
         joint broke since the reset, even one that snapped back (magnets still touching re-engage at once); a
-        strike also needs a joint engaged, so that the nail was driven by a built tool."""
+        task that ``needs_engaged_joint`` also needs a joint engaged, so that a built tool did it."""
         data = self.sim.data._data
         if not (self.fixture.success(data) and self.tool_intact()):
             return False
-        return self.scenario.task != "strike" or bool(self.magnets.engaged_mask().any())
+        return not self.tool_task.needs_engaged_joint or bool(self.magnets.engaged_mask().any())
 
     def _has_tendon_equality(self) -> bool:
         equality = self.model.root.find("equality")
@@ -448,20 +453,9 @@ class ToolConstructionEnv(ManipulationEnv):
         return float(np.linalg.norm(data.site_xpos[sites[:, 0]] - data.site_xpos[sites[:, 1]], axis=1).min())
 
     def task_progress(self) -> float:
-        """The fraction in [0, 1] of the fixture's success threshold reached now: nail depth over
-        ``success_depth``, beans carried over ``success_beans``, or the leaf's height over ``success_height``
-        while it rests on a part (0 otherwise)."""
-        fixture, spec = self.fixture, self.scenario.fixture
-        measured = fixture.measure(self.sim.data._data)
-        if isinstance(fixture, NailFixture):
-            fraction = measured["nail_depth"] / spec.success_depth
-        elif isinstance(fixture, BowlFixture):
-            fraction = measured["beans_carried"] / spec.success_beans
-        elif isinstance(fixture, LettuceFixture):
-            fraction = measured["lettuce_on_part"] * measured["lettuce_height"] / spec.success_height
-        else:
-            raise NotImplementedError(f"no task progress for a {type(fixture).__name__}")
-        return float(np.clip(fraction, 0.0, 1.0))
+        """The fraction in [0, 1] of the fixture's success threshold reached now (the task's fixture says how:
+        ``Fixture.progress``)."""
+        return float(np.clip(self.fixture.progress(self.sim.data._data), 0.0, 1.0))
 
     def reseed(self, seed: int | None) -> None:
         """Draw the next resets' placements from a fresh ``numpy.random.default_rng(seed)``: ``reseed(s)`` then
@@ -512,19 +506,27 @@ class ToolConstructionEnv(ManipulationEnv):
         return self.sim.data.body_xpos[body].copy(), self.sim.data.body_xquat[body].copy()
 
 
-class ToolConstructionHammer(ToolConstructionEnv):
-    """Build a hammer from four wooden blocks; test it by driving a nail (``tasks/hammer.toml``)."""
+def define_task_env(task: tasks.ToolTask) -> type[ToolConstructionEnv]:
+    """The robosuite environment of a task: a :class:`ToolConstructionEnv` subclass named ``task.env_name`` that
+    loads ``task.scenario``, defined in this module (so that it pickles) and registered with robosuite."""
+    existing = globals().get(task.env_name)
+    if isinstance(existing, type) and issubclass(existing, ToolConstructionEnv):
+        return existing
+    doc = (
+        f"{task.summary}\n\nTask {task.name!r}, scenario {task.scenario!r}; see :class:`ToolConstructionEnv`."
+    )
+    env = type(task.env_name, (ToolConstructionEnv,), {"default_scenario": task.scenario, "__doc__": doc})
+    env.__module__ = __name__
+    globals()[task.env_name] = env
+    return env
 
-    default_scenario = "hammer"
+
+tasks.on_register(define_task_env)
 
 
-class ToolConstructionSpoon(ToolConstructionEnv):
-    """Build a spoon from two handles and two scoops; test it by scooping beans (``tasks/spoon.toml``)."""
-
-    default_scenario = "spoon"
-
-
-class ToolConstructionSpatula(ToolConstructionEnv):
-    """Build a spatula from three handles and a flat piece; test it by lifting lettuce (``tasks/spatula.toml``)."""
-
-    default_scenario = "spatula"
+def __getattr__(name: str):
+    # ``from toolmacgyver.sim.env import ToolConstructionHammer``: the classes exist once the tasks are loaded
+    for task in tasks.all_tasks():
+        if task.env_name == name:
+            return define_task_env(task)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

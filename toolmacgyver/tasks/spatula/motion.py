@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._common import _part_pose
-from ._tool import PeakLoads, head_geometry, intact, take_up
-from .motions import CLOSE, Arm, MotionResult, move_to
-from .pose import Pose, wxyz_from_rotation
+from ...control._common import _part_pose
+from ...control._tool import PeakLoads, head_geometry, intact, take_up
+from ...control.motions import CLOSE, Arm, MotionResult, move_to
+from ...control.pose import Pose, wxyz_from_rotation
 
 #: The blade meets the table nose-down at this angle [deg], starts this far [m] short of the lettuce's
 #: near edge, slides this far [m] past its far edge at SLIDE_SPEED [m/s], then lifts it this high [m]

@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._common import _part_pose
-from ._tool import PeakLoads, intact, take_up
-from .grasping import part_world_mesh
-from .motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, move_to, waypoints
-from .pose import Pose, wxyz_from_rotation
-from .primitives import tool_parts
+from ...control._common import _part_pose
+from ...control._tool import PeakLoads, intact, take_up
+from ...control.grasping import part_world_mesh
+from ...control.motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, move_to, waypoints
+from ...control.pose import Pose, wxyz_from_rotation
+from ...control.primitives import tool_parts
 
 #: Head material counts as beside the handle when it reaches this far [m] behind the joint.
 BRACE_DEPTH = 0.005

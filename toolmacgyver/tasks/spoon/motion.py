@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._common import _part_pose
-from ._tool import PeakLoads, head_geometry, holding_tool, intact
-from .motions import CLOSE, Arm, MotionResult, move_to
-from .pose import Pose, wxyz_from_rotation
+from ...control._common import _part_pose
+from ...control._tool import PeakLoads, head_geometry, holding_tool, intact
+from ...control.motions import CLOSE, Arm, MotionResult, move_to
+from ...control.pose import Pose, wxyz_from_rotation
 
 #: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
 #: facing the beans), its back SCOOP_BACK_MARGIN [m] inside the bowl's near wall and its lowest point
