@@ -443,6 +443,7 @@ def test_find_line_follows_tables_arrays_inline_tables_and_multiline_values():
     assert find_line(text, "parts[1].placement.y") == 11
     assert find_line(text, "parts[1].magnets[1].polarity") == 15
     assert find_line(text, "parts[1].magnets[0].axis") == 13
+    assert find_line(text, "parts") == 3  # a check across all parts: the first [[parts]]
     assert find_line(text, "fixture.type") is None and find_line(text, "") is None
 
 
@@ -537,6 +538,7 @@ def test_a_scene_in_which_nothing_can_be_joined_is_refused(tmp_path, poles, frag
     message = str(info.value)
     assert info.value.path == "parts" and "no two parts carry magnets of opposite poles" in message, message
     assert fragment in message and "allowed: " in message and message.startswith(str(path)), message
+    assert path.read_text().splitlines()[info.value.line - 1] == "[[parts]]", message  # file, line and field
 
 
 def test_more_parts_than_a_scene_is_built_with_are_refused():

@@ -2,7 +2,8 @@
 
 tomllib reports lines only for syntax errors, so the loader scans the text once: it follows ``[table]`` and
 ``[[array]]`` headers (counting array items per parent), ``key = value`` lines and dotted keys, and skips
-multi-line arrays and strings. A key inside an inline table is located at the line of the inline table. When
+multi-line arrays and strings. A key inside an inline table is located at the line of the inline table. A
+whole array of tables (``parts``, for a check across all parts) is located at its first ``[[parts]]``. When
 the exact key is not in the file (a missing field), the line of the deepest enclosing table is returned.
 """
 
@@ -40,6 +41,17 @@ def _under(current: list[_Token], names: list[str]) -> list[_Token]:
 def _open_brackets(value: str) -> int:
     value = re.sub(r"\"(?:[^\"\\]|\\.)*\"|'[^']*'", "", value).split("#", 1)[0]
     return value.count("[") + value.count("{") - value.count("]") - value.count("}")
+
+
+def _within(tokens: list[_Token], target: list[_Token]) -> bool:
+    """Whether ``tokens`` (a place in the file) is ``target`` or encloses it; a target token without an index
+    (a whole array of tables) is matched by the array's first item."""
+    if len(tokens) > len(target):
+        return False
+    return all(
+        have == want or (want[1] is None and have == (want[0], 0))
+        for have, want in zip(tokens, target, strict=False)
+    )
 
 
 def find_line(text: str, path: str) -> int | None:
@@ -80,7 +92,7 @@ def find_line(text: str, path: str) -> int | None:
             depth = _open_brackets(value) if in_string is None else 0
         else:
             continue
-        if len(tokens) <= len(target) and target[: len(tokens)] == tokens:
+        if _within(tokens, target):
             if len(tokens) == len(target):
                 return number
             if best is None or len(tokens) > best[0]:
