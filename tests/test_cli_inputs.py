@@ -111,3 +111,71 @@ def test_osmesa_without_its_library_is_one_line_recommending_egl(tmp_path):
     err = done.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert "MUJOCO_GL=osmesa failed" in err and "use MUJOCO_GL=egl" in err
+
+
+def test_fit_of_a_two_box_mesh_is_its_envelope_not_four_times_it(tmp_path, capsys):
+    """16 vertices, two 4 x 10 x 2 cm boxes 30 cm apart: sampled, the fit spans both (34 cm), no more."""
+    import json
+
+    import trimesh
+
+    first = trimesh.creation.box((0.04, 0.10, 0.02))
+    second = trimesh.creation.box((0.04, 0.10, 0.02))
+    second.apply_translation([0.3, 0.0, 0.0])
+    path = tmp_path / "two_boxes.stl"
+    trimesh.util.concatenate([first, second]).export(path)
+    assert main(["fit", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "sampled on its surface" in captured.err
+    assert max(json.loads(captured.out)["scales"]) == pytest.approx(0.17, rel=0.15)  # half of 0.34 m
+
+
+def _cli(argv: list[str], **env: str):
+    import os
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "toolmacgyver", *argv],
+        env={**os.environ, **env},
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+
+
+@pytest.mark.parametrize(
+    ("backend", "argv", "message"),
+    [
+        ("bogus", ["scenarios", "hammer"], "MUJOCO_GL='bogus' is not a MuJoCo backend; fix: unset MUJOCO_GL"),
+        ("bogus", ["build", "hammer", "--no-record"], "MUJOCO_GL='bogus' is not a MuJoCo backend; fix:"),
+        ("off", ["build", "hammer", "--no-record"], "MUJOCO_GL=off disables rendering; fix:"),
+        ("glfw", ["build", "hammer", "--no-record"], "MUJOCO_GL=glfw failed"),
+    ],
+)
+def test_a_backend_that_cannot_render_is_one_line_in_a_fresh_process(tmp_path, backend, argv, message):
+    """In a fresh process, where MuJoCo is imported after the check (importing it with an unknown MUJOCO_GL
+    raises) and robosuite cannot replace the user's backend by egl before the check."""
+    import os
+
+    if backend == "glfw" and os.environ.get("DISPLAY"):
+        pytest.skip("GLFW can open a window here")
+    done = _cli([*argv, "--out", str(tmp_path)] if argv[0] == "build" else argv, MUJOCO_GL=backend)
+    assert done.returncode == 2
+    err = done.stderr.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert message in err and "fix:" in err, err
+
+
+def test_doctor_reports_an_unknown_backend_as_a_check_and_the_osmesa_fix_is_egl():
+    from toolmacgyver import doctor
+
+    fix = doctor._rendering_fix("osmesa")
+    assert "MUJOCO_GL=egl" in fix and "osmesa" not in fix.lower()
+    done = _cli(["doctor", "--robots", "Panda", "--json"], MUJOCO_GL="bogus")
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    import json
+
+    rendering = json.loads(done.stdout)["checks"][1]
+    assert rendering["status"] == "fail" and "is not a MuJoCo backend" in rendering["detail"]

@@ -33,3 +33,16 @@ def select_headless_gl() -> str:
     if backend in ("egl", "osmesa"):
         os.environ.setdefault("PYOPENGL_PLATFORM", backend)
     return backend
+
+
+def unknown_backend() -> tuple[str, str] | None:
+    """``(problem, fix)`` when ``MUJOCO_GL`` holds a value that is not a MuJoCo backend (importing MuJoCo
+    would raise on it), else None. The commands refuse it before they import MuJoCo; ``doctor`` reports it.
+    """
+    backend = os.environ.get("MUJOCO_GL", "")
+    if backend.lower() in MUJOCO_GL_BACKENDS:
+        return None
+    return (
+        f"MUJOCO_GL={backend!r} is not a MuJoCo backend",
+        "unset MUJOCO_GL (toolmacgyver then uses egl) or set one of: " + ", ".join(MUJOCO_GL_BACKENDS[:5]),
+    )

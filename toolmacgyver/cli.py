@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 from . import __version__
 from ._quiet import quiet_robosuite
-from .errors import ToolMacgyverError
+from .errors import EnvironmentProblem, ToolMacgyverError
 
 
 def command_modules() -> list[str]:
@@ -71,6 +71,17 @@ def _terminate(signum, frame):
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
 
+def _check_environment(args: argparse.Namespace) -> None:
+    """Refuse an unknown ``MUJOCO_GL`` before a command imports MuJoCo, which raises on it with a traceback
+    (``doctor``, whose parser sets ``reports_environment``, reports it as one of its checks instead)."""
+    from ._gl import unknown_backend
+
+    unknown = unknown_backend()
+    if unknown is not None and not getattr(args, "reports_environment", False):
+        problem, fix = unknown
+        raise EnvironmentProblem(f"{problem}; fix: {fix}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -80,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread
         previous = {sig: signal.signal(sig, _terminate) for sig in STOP_SIGNALS}
     try:
+        _check_environment(args)
         status = args.func(args)
     except ToolMacgyverError as error:
         print(f"toolmacgyver {args.command}: error: {error}", file=sys.stderr)

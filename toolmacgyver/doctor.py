@@ -12,6 +12,7 @@ import gc
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from importlib import metadata
@@ -20,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 
-from ._gl import MUJOCO_GL_BACKENDS
+from ._gl import unknown_backend
 
 #: A rendered frame whose pixels all lie within this many grey levels of their mean counts as blank.
 BLANK_IMAGE_SPREAD = 2.0
@@ -92,21 +93,20 @@ def check_versions() -> Check:
 def check_rendering() -> Check:
     def run() -> tuple[Status, str, str]:
         backend = os.environ.get("MUJOCO_GL", "")
-        if backend.lower() not in MUJOCO_GL_BACKENDS:
-            return (
-                "fail",
-                f"MUJOCO_GL={backend!r} is not a MuJoCo backend",
-                "unset MUJOCO_GL (toolmacgyver then uses egl) or set one of: "
-                + ", ".join(MUJOCO_GL_BACKENDS[:5]),
-            )
+        unknown = unknown_backend()
+        if unknown is not None:
+            return "fail", *unknown
         if backend.lower() in ("disable", "disabled", "off", "false", "0"):
             return "fail", f"MUJOCO_GL={backend} disables rendering", "unset MUJOCO_GL or set MUJOCO_GL=egl"
         failure = None
-        with _half_made_contexts_kept_quiet():
+        with _half_made_contexts_kept_quiet(), warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")  # GLFW warns (no DISPLAY) before it fails: part of this result
             try:
                 rgb, depth = _render_probe()
             except Exception as error:  # any backend failure is this check's result, reported with its cause
                 failure = f"{type(error).__name__}: {error}"
+        if failure is not None and said:
+            failure += f" (after: {str(said[0].message).strip()})"
         if failure is not None:
             return (
                 "fail",

@@ -67,17 +67,23 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..build import BuildOptions, run_build
     from ..errors import InputError
-    from ..planner.report import format_ranking
     from ..scenario import load_scenario
 
     if args.max_attempts is not None and args.max_attempts < 1:
         raise InputError(f"--max-attempts must be at least 1, got {args.max_attempts}")
+    _args.record_file(args.record)  # where the outputs go, checked before the build starts
+    if args.video is not None:
+        _args.output_file(args.video, "--video")
     spec = load_scenario(args.scenario)
     from ..doctor import require_rendering
 
-    require_rendering()  # the cameras are the build's first step: say now, in one line, if they cannot work
+    # The cameras are the build's first step: say now, in one line, if they cannot work. Before robosuite is
+    # imported, which sets MUJOCO_GL=egl over the user's choice (other than osmesa and glx).
+    require_rendering()
+    from ..build import BuildOptions, run_build
+    from ..planner.report import format_ranking
+
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = _args.output_folder(
         args.out or Path("logs") / f"{spec.name}-{args.robot.lower()}-{args.attachments}-{stamp}"

@@ -19,7 +19,7 @@ def register(subparsers) -> None:
     parser.add_argument("--out", type=Path, default=Path("logs/doctor.png"), help="rendered frame (PNG)")
     parser.add_argument("--robots", nargs="+", default=["Panda", "Sawyer"], help="robots to load")
     parser.add_argument("--json", action="store_true", help="print the checks as one JSON object")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, reports_environment=True)  # an unknown MUJOCO_GL is one of its checks
 
 
 def run(args: argparse.Namespace) -> int:

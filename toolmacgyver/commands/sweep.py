@@ -63,7 +63,6 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..control.controller import available_robots
     from ..errors import InputError
     from ..scenario import load_scenario
     from ..sweep import ATTACHMENTS, expand, format_table, parse_choices, parse_seeds, run_sweep
@@ -81,6 +80,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("name at least one scenario: hammer, spoon, spatula or a .toml path")
     for scenario in args.scenarios:
         load_scenario(scenario)  # a bad spec is one error now, not one per build
+    from ..doctor import require_rendering
+
+    # Else every build would fail the same way, one error line each. Before robosuite is imported (by the
+    # controllers), which sets MUJOCO_GL=egl over the user's choice (other than osmesa and glx).
+    require_rendering()
+    from ..control.controller import available_robots
+
     cases = expand(
         list(dict.fromkeys(scenario_key(s) for s in args.scenarios)),
         parse_choices(args.robots, "--robots", available_robots()),
@@ -89,9 +95,6 @@ def run(args: argparse.Namespace) -> int:
         max_attempts=args.max_attempts,
         record=args.record,
     )
-    from ..doctor import require_rendering
-
-    require_rendering()  # else every build would fail the same way, one error line each
     if args.ray is not None:
         from ..sweep.ray_backend import import_ray
 
