@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import warnings
 from collections.abc import Iterator
@@ -11,6 +10,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._paths import output_file as output_file
+from .._paths import output_folder as output_folder
 from ..errors import InputError
 
 
@@ -25,19 +26,10 @@ def seed(text: str) -> int:
     return value
 
 
-def output_folder(path: Path, option: str = "--out") -> Path:
-    """``path`` made if needed; an :class:`InputError` naming ``option`` when it is a file, cannot be made
-    or cannot be written to."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise InputError(f"{option} {path} is a file; give a folder (made if it does not exist)")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise InputError(f"{option} {path}: cannot make the folder ({error.strerror})") from None
-    if not os.access(path, os.W_OK):
-        raise InputError(f"{option} {path}: the folder is not writable")
-    return path
+def record_file(path: Path | None) -> Path | None:
+    """``--record PATH.rrd`` checked before the work it records: an :class:`InputError` when it does not end in
+    ``.rrd``, is a folder, or its folder cannot be made (None: no recording asked for)."""
+    return None if path is None else output_file(path, "--record", (".rrd",))
 
 
 UNITS = ("m", "cm", "mm")

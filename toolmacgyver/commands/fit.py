@@ -100,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from ..tools import load_surface_points
 
     path = _args.existing(args.cloud, "cloud file")
+    _args.record_file(args.record)  # before the fit, not after it
     with _args.units_said():
         points, sampled = load_surface_points(
             path, units=args.cloud.units_or(args.units), n=MESH_SAMPLES, rng=np.random.default_rng(args.seed)

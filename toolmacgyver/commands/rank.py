@@ -221,6 +221,7 @@ def build_ranking(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from ..planner.report import format_ranking
 
+    _args.record_file(args.record)  # before the fits, not after them
     ranking, description = build_ranking(args)
     if args.record is not None:
         _record(args, ranking)

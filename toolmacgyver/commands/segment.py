@@ -86,15 +86,11 @@ def write_ply(path: Path, points) -> None:
 
 
 def _make_out(folder: Path) -> None:
-    from ..errors import InputError
-
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise InputError(f"--out {str(folder)!r}: cannot create the folder: {error.strerror}") from None
+    _args.output_folder(folder, "--out")
 
 
 def run(args: argparse.Namespace) -> int:
+    _args.record_file(args.record)  # before the segmentation, not after it
     if args.components is not None:
         return run_mesh(args)
     return run_cloud(args)

@@ -30,6 +30,8 @@ ATTACHMENT_KEYS = ("position", "axis", "polarity", "strength", "name")
 
 
 def _read(path: Path) -> dict[str, Any]:
+    if path.is_dir():
+        raise InputError(f"attachments file {str(path)!r} is a folder; give a .json or .toml file")
     suffix = path.suffix.lower()
     if suffix not in (".json", ".toml"):
         raise InputError(

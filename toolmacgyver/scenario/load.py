@@ -41,6 +41,8 @@ def scenario_path(path_or_name: str | Path) -> Path:
     is_name = not isinstance(path_or_name, Path) and re.fullmatch(r"[A-Za-z0-9_-]+", text) is not None
     if not is_name:
         path = Path(text).expanduser()
+        if path.is_dir():
+            raise ScenarioError(f"{text!r} is a folder", allowed="a .toml spec file or a scenario name")
         if not path.is_file():
             raise ScenarioError(f"no such file {text!r}", allowed="a .toml spec file or a scenario name")
         return path

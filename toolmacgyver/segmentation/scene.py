@@ -252,7 +252,7 @@ def segment_scene(
         return result(
             "no_table",
             warnings=[
-                f"no plane within {params.max_tilt_deg} deg of up={tuple(up)} holds "
+                f"no plane within {params.max_tilt_deg} deg of up=({', '.join(f'{c:g}' for c in up)}) holds "
                 f"{params.min_table_fraction:.0%} of the {len(voxels)} voxels (largest: {largest:.1%})"
             ],
         )

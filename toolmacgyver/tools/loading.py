@@ -362,8 +362,11 @@ def load_points(
     elif extension == ".npy":
         try:
             points = np.load(path, allow_pickle=False)
+        except EOFError:  # numpy's "No data left in file": nothing at all was written
+            raise InputError(f"cannot read point cloud file {str(path)!r}: the file is empty") from None
         except (OSError, ValueError) as error:
-            raise InputError(f"cannot read point cloud file {str(path)!r}: {error}") from None
+            damage = " (damaged or truncated)" if "cannot reshape" in str(error) else ""
+            raise InputError(f"cannot read point cloud file {str(path)!r}{damage}: {error}") from None
         if not isinstance(points, np.ndarray):  # np.load reads a zip of arrays (.npz) whatever its name
             names = list(points.files)
             points.close()

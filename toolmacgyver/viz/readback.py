@@ -48,6 +48,8 @@ class RecordingContents:
 def _reader(path: Path):
     from rerun.chunk import RrdReader
 
+    if path.is_dir():
+        raise InputError(f"{str(path)!r} is a folder, not a recording; give the .rrd file")
     if not path.is_file():
         raise InputError(f"no recording at {str(path)!r}")
     with warnings.catch_warnings():

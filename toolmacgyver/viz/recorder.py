@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from .._paths import output_file
 from ..errors import InputError
 from .attempts import TIMELINE as ATTEMPT_TIMELINE
 from .attempts import attempt_label, log_attempt, log_attempt_start
@@ -136,6 +137,8 @@ class Recorder:
             raise InputError(f"pose_rate must be a positive number [Hz], got {pose_rate!r}")
         if frame_size is None:
             frame_size = (FRAME_WIDTH, FRAME_HEIGHT) if video is not None else SHEET_FRAME_SIZE
+        # The video's path is checked now, before a build, not when its first frame comes.
+        video_path = None if video is None else output_file(check_video_path(video), "video")
         started = time.perf_counter()
         self.outputs = RecordingOutputs(Path(path))
         live = False
@@ -148,7 +151,7 @@ class Recorder:
         self.stream = open_recording(self.outputs.recording, spawn=live, recording_id=recording_id)
         self.stream.send_blueprint(build_blueprint())
         self.pose_rate, self.video_every = float(pose_rate), video_every
-        self._video_path = check_video_path(video) if video is not None else None
+        self._video_path = video_path
         self._video: VideoWriter | None = None
         self._sheet = contact_sheet
         self._frames = (

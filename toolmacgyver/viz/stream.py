@@ -14,6 +14,7 @@ from pathlib import Path
 
 import rerun as rr
 
+from .._paths import output_file
 from ..errors import EnvironmentProblem, InputError
 
 #: The application id every toolmacgyver recording carries (the viewer groups recordings by it).
@@ -90,10 +91,7 @@ def open_recording(
         path = Path(path)
         if path.suffix != ".rrd":
             raise InputError(f"a recording is an .rrd file, got {str(path)!r}")
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise InputError(f"cannot create the folder of {str(path)!r}: {error.strerror}") from None
+        output_file(path, "recording")  # a folder, or a folder that cannot be made: one clear error
         sinks.append(rr.FileSink(str(path)))
     if spawn:
         reason = viewer_unavailable_reason()

@@ -21,6 +21,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .._paths import output_file
 from ..errors import EnvironmentProblem, InputError
 from .colors import FAILURE_COLOR, SUCCESS_COLOR
 
@@ -173,7 +174,7 @@ class VideoWriter:
         self._writer = None
         self._gif: list = []
         self._size: tuple[int, int] | None = None
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        output_file(self.path, "video")
 
     def _open_cv(self, width: int, height: int):
         try:
