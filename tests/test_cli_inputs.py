@@ -168,6 +168,18 @@ def test_a_backend_that_cannot_render_is_one_line_in_a_fresh_process(tmp_path, b
     assert message in err and "fix:" in err, err
 
 
+def test_a_build_error_after_robosuite_started_is_its_one_line_and_verbose_shows_the_rest(tmp_path):
+    argv = ["build", "hammer", "--robot", "UR5e", "--no-record", "--out", str(tmp_path)]
+    done = _cli(argv)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "toolmacgyver build: error: robot 'UR5e' has no MINK_ARM_IK controller config; robots with one: "
+        "Panda, Sawyer"
+    ]
+    verbose = _cli(["--verbose", *argv])
+    assert "[robosuite WARNING]" in verbose.stderr  # robosuite was imported before the error: not vacuous
+
+
 def test_doctor_reports_an_unknown_backend_as_a_check_and_the_osmesa_fix_is_egl():
     from toolmacgyver import doctor
 
