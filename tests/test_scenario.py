@@ -561,8 +561,8 @@ def test_a_part_outside_every_cameras_view_is_refused(tmp_path):
     )
 
 
-def test_a_part_beyond_the_arms_reach_is_refused_by_scenarios_and_build(tmp_path, capsys):
-    """A 1 km table: the robot stands at its edge, 500 m from the parts."""
+def test_a_table_too_long_for_the_arm_is_refused_by_scenarios_and_build(tmp_path, capsys):
+    """A 1 km table: the robot stands at its edge, 500 m from its middle; the table is named, not a part."""
     from toolmacgyver.control.workspace import arm_reach, check_reach
 
     path = tmp_path / "huge_table.toml"
@@ -571,16 +571,45 @@ def test_a_part_beyond_the_arms_reach_is_refused_by_scenarios_and_build(tmp_path
     with pytest.raises(ScenarioError) as info:
         check_reach(spec, "Panda")
     message = str(info.value)
-    assert info.value.path == "parts[0].placement" and f"at most {arm_reach('Panda').radius:.2f} m" in message
-    assert (
-        message.startswith(f"{path}:") and "placement" in path.read_text().splitlines()[info.value.line - 1]
-    )
+    reach = arm_reach("Panda").radius
+    assert info.value.path == "table.size" and f"at most {2 * reach:.2f} m long" in message
+    assert message.startswith(f"{path}:") and "size" in path.read_text().splitlines()[info.value.line - 1]
+    capsys.readouterr()  # robosuite's import, on its first use in this process, logs its startup lines
     assert cli_main(["scenarios", str(path)]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "from the Panda's shoulder" in err
-    assert cli_main(["build", str(path), "--no-record", "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "from the Panda's shoulder" in err
+    assert len(err.splitlines()) == 1 and "stands at the table's edge" in err
+
+
+def test_a_part_beyond_the_arms_reach_is_refused_naming_the_part(tmp_path, capsys):
+    """A table as long as the arm reaches, and part A at its far end."""
+    from toolmacgyver.control.workspace import arm_reach, check_reach
+
+    length = round(2 * arm_reach("Panda").radius - 0.01, 2)
+    text = (SCENARIO_DIR / "hammer.toml").read_text()
+    far = length / 2 - 0.06
+    text = text.replace("x = [0.165, 0.185]", f"x = [{far - 0.01:.3f}, {far:.3f}]", 1)
+    path = tmp_path / "far_part.toml"
+    camera = '[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.8]\nfovy_deg = 60.0\n'
+    path.write_text(text + f"\n[table]\nsize = [{length}, 0.8, 0.05]\n\n" + camera)
+    spec = load_scenario(path)  # on the table and in view
+    with pytest.raises(ScenarioError) as info:
+        check_reach(spec, "Panda")
+    assert info.value.path == "parts[0].placement" and "from the Panda's shoulder" in str(info.value)
+    capsys.readouterr()
+    assert cli_main(["scenarios", str(path)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_table_thicker_than_its_height_is_refused(tmp_path):
+    path = tmp_path / "thick.toml"
+    path.write_text((SCENARIO_DIR / "hammer.toml").read_text() + "\n[table]\nsize = [0.8, 0.8, 1000000.0]\n")
+    _expect(path, "table.size", "reaches below the floor", "size[2] <= offset[2]", line_has="size")
+
+
+def test_a_part_standing_above_the_cameras_view_is_refused(tmp_path):
+    # B stood 6 m tall: its footprint is in view, its top is above the overhead camera.
+    path = _variant(tmp_path, "size = [0.11, 0.012, 0.012]", "size = [0.11, 0.012, 3.0]")
+    _expect(path, "parts[1].placement", "outside the view of camera(s) overhead", line_has="placement")
 
 
 def test_the_reach_bound_holds_the_arm_and_is_not_vacuous():

@@ -79,11 +79,21 @@ def check_reach(spec, robot: str) -> None:
     part that ``robot`` cannot pick at any start pose: the nearest point of its footprint beyond
     :func:`arm_reach`."""
     from ..scenario import ScenarioError
-    from ..scenario._locate import find_line
 
     reach = arm_reach(robot)
     centre = reach.centre(spec.table.size[0])
     top = np.asarray(spec.table.offset, dtype=float)
+    if (
+        spec.table.size[0] / 2.0 > reach.radius
+    ):  # the robot stands at the edge: the table's middle is out of reach
+        raise ScenarioError(
+            f"the {robot} stands at the table's edge, {spec.table.size[0] / 2.0:.2f} m from its middle; its arm "
+            f"and gripper reach at most {reach.radius:.2f} m",
+            path="table.size",
+            allowed=f"a table at most {2.0 * reach.radius:.2f} m long (size[0])",
+            file=spec.source,
+            line=_line(spec, "table.size"),
+        )
     for i, part in enumerate(spec.parts):
         lo, hi = part.footprint(spec.mesh_bounds(part) if part.geometry == "mesh" else None)
         # Horizontally only: the mount's height is not in the bare model, and 3D distance >= horizontal.
@@ -92,12 +102,6 @@ def check_reach(spec, robot: str) -> None:
         if distance <= reach.radius:
             continue
         path = f"parts[{i}].placement"
-        line = None
-        if spec.source is not None:
-            try:
-                line = find_line(spec.source.read_text(encoding="utf-8"), path)
-            except (OSError, UnicodeDecodeError):
-                line = None
         raise ScenarioError(
             f"part {part.id!r} lies at least {distance:.2f} m (horizontally) from the {robot}'s shoulder; its "
             f"arm and gripper reach at most {reach.radius:.2f} m",
@@ -105,5 +109,17 @@ def check_reach(spec, robot: str) -> None:
             allowed=f"placements within {reach.radius:.2f} m of x, y = ({centre[0]:.2f}, {centre[1]:.2f}) m, "
             "where the robot stands at the table's edge",
             file=spec.source,
-            line=line,
+            line=_line(spec, path),
         )
+
+
+def _line(spec, path: str) -> int | None:
+    """The spec file's line of ``path``, if the spec came from a file that can be read."""
+    from ..scenario._locate import find_line
+
+    if spec.source is None:
+        return None
+    try:
+        return find_line(spec.source.read_text(encoding="utf-8"), path)
+    except (OSError, UnicodeDecodeError):
+        return None

@@ -285,6 +285,11 @@ class PartSpec:
         lo, _ = geo.rotated_bounds(*self.local_bounds(mesh_bounds), self.placement.rotation(yaw_deg))
         return float(-lo[2])
 
+    def height(self, mesh_bounds: tuple | None = None) -> float:
+        """How high [m] the part stands on the table at rest (its resting orientation; yaw does not change it)."""
+        lo, hi = geo.rotated_bounds(*self.local_bounds(mesh_bounds), self.placement.rotation(0.0))
+        return float(hi[2] - lo[2])
+
     def footprint(self, mesh_bounds: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(lo, hi)`` ``(2,)`` [m]: the xy box, relative to the table centre, that the part may cover at any
         start pose of its placement ranges."""

@@ -33,6 +33,13 @@ class TableSpec:
         _set(self, "size", check.vector(self.size, "size", 3, gt=0.0))
         _set(self, "friction", check.vector(self.friction, "friction", 3, ge=0.0))
         _set(self, "offset", check.vector(self.offset, "offset", 3))
+        if self.size[2] > self.offset[2]:
+            raise ScenarioError(
+                f"a top {self.size[2]:g} m thick reaches below the floor (the top's surface is "
+                f"{self.offset[2]:g} m up)",
+                path="size",
+                allowed=f"a thickness size[2] <= offset[2] = {self.offset[2]:g} m",
+            )
 
     @property
     def half_extent_xy(self) -> np.ndarray:

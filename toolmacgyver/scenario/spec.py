@@ -283,21 +283,25 @@ class Scenario:
         )
 
     def _check_in_view(self) -> None:
-        """Every part, at every start pose, lies within some camera's view (its circumscribed cone)."""
+        """Every part, at every start pose, lies within some camera's view (its circumscribed cone): the corners
+        of the box over its footprint, from the table top to the part's height."""
         cameras = (self.camera, *self.extra_cameras)
         top = float(self.table.offset[2])
         centre = np.asarray(self.table.offset[:2], dtype=float)
         for i, part in enumerate(self.parts):
-            lo, hi = part.footprint(self.mesh_bounds(part) if part.geometry == "mesh" else None)
+            bounds = self.mesh_bounds(part) if part.geometry == "mesh" else None
+            lo, hi = part.footprint(bounds)
             corners = [
-                np.array([centre[0] + x, centre[1] + y, top]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                np.array([centre[0] + x, centre[1] + y, z])
+                for z in (top, top + part.height(bounds))
+                for x in (lo[0], hi[0])
+                for y in (lo[1], hi[1])
             ]
             for corner in corners:
                 if not any(_in_view(camera, corner) for camera in cameras):
                     names = ", ".join(camera.name for camera in cameras)
                     raise ScenarioError(
-                        f"the part's footprint reaches {_fmt_point(corner)} m, outside the view of camera(s) "
-                        f"{names}",
+                        f"the part reaches {_fmt_point(corner)} m, outside the view of camera(s) {names}",
                         path=f"parts[{i}].placement",
                         allowed="placements that the cameras see (move the part or the camera, or widen "
                         "fovy_deg)",
