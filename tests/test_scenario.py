@@ -589,7 +589,7 @@ def test_a_part_beyond_the_arms_reach_is_refused_naming_the_part(tmp_path, capsy
     far = length / 2 - 0.06
     text = text.replace("x = [0.165, 0.185]", f"x = [{far - 0.01:.3f}, {far:.3f}]", 1)
     path = tmp_path / "far_part.toml"
-    camera = '[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.8]\nfovy_deg = 60.0\n'
+    camera = "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.8]\nfovy_deg = 60.0\n"
     path.write_text(text + f"\n[table]\nsize = [{length}, 0.8, 0.05]\n\n" + camera)
     spec = load_scenario(path)  # on the table and in view
     with pytest.raises(ScenarioError) as info:
