@@ -15,7 +15,6 @@ run keeps every finished attempt; ``summary.json`` follows at the end.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -25,6 +24,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._json import dumps, dumps_line, json_float, jsonable
 from .errors import InputError
 
 AttachmentMode = Literal["known", "unknown"]
@@ -132,8 +132,8 @@ class Attempt:
     def to_dict(self) -> dict[str, Any]:
         record = asdict(self)
         record["construction"] = list(self.construction)
-        record["e_const"] = _json_float(self.e_const)
-        return _jsonable(record)
+        record["e_const"] = json_float(self.e_const)
+        return jsonable(record)
 
 
 @dataclass
@@ -163,7 +163,7 @@ class BuildReport:
         return len({a.construction for a in self.attempts})
 
     def summary(self) -> dict[str, Any]:
-        return _jsonable(
+        return jsonable(
             {
                 "scenario": self.scenario,
                 "robot": self.robot,
@@ -277,7 +277,7 @@ def run_build(
             planning,
             interrupted,
         )
-        summary_path.write_text(json.dumps(done.summary(), indent=2))
+        summary_path.write_text(dumps(done.summary(), indent=2))
         return done
 
     env = env if env is not None else make_build_env(spec, options)
@@ -309,8 +309,7 @@ def run_build(
                     )
                     if refusal is not None:
                         planning.append(refusal)
-                        log.write(json.dumps(refusal.to_dict()) + "\n")
-                        log.flush()
+                        dumps_line(log, refusal.to_dict())
                         if on_planning is not None:
                             on_planning(refusal)
                         if refusal.reason.startswith("plan: grasp failed"):
@@ -331,8 +330,7 @@ def run_build(
                         grasp=grasp,
                         on_stage=on_stage,
                     )
-                    log.write(json.dumps(attempt.to_dict()) + "\n")
-                    log.flush()
+                    dumps_line(log, attempt.to_dict())
                     attempts.append(attempt)
                     if on_attempt is not None:
                         on_attempt(attempt)
@@ -793,30 +791,9 @@ def _faces_near(box: _Box, point: np.ndarray) -> list[tuple[tuple[int, int], np.
 def _construction_row(construction) -> dict[str, Any]:
     return {
         "parts": list(construction.parts),
-        "e_const": _json_float(construction.e_const),
-        "e_shape": _json_float(construction.e_shape),
-        "e_scale": _json_float(construction.e_scale),
-        "e_ratio": _json_float(construction.e_ratio),
-        "e_att": _json_float(construction.e_att),
+        "e_const": json_float(construction.e_const),
+        "e_shape": json_float(construction.e_shape),
+        "e_scale": json_float(construction.e_scale),
+        "e_ratio": json_float(construction.e_ratio),
+        "e_att": json_float(construction.e_att),
     }
-
-
-def _json_float(value: float) -> float | str:
-    value = float(value)
-    return value if math.isfinite(value) else ("inf" if value > 0 else "-inf" if value < 0 else "nan")
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return _jsonable(value.item())
-    if isinstance(value, float):
-        return _json_float(value)
-    if isinstance(value, Path):
-        return str(value)
-    return value
