@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _json
 from ..errors import InputError
 
 
@@ -350,9 +351,4 @@ class Construction:
 
 def json_float(value: float) -> float | str | None:
     """JSON has no infinity: write "inf" (and NaN as None) so the output parses everywhere."""
-    value = float(value)
-    if math.isnan(value):
-        return None
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    return value
+    return _json.json_float(value, nan=None)

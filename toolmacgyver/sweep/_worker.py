@@ -30,6 +30,7 @@ def main() -> int:
 
     quiet_robosuite()  # the worker's log keeps what is about the builds
 
+    from .._json import dumps_line
     from .cases import SweepCase
     from .run import run_case
 
@@ -42,7 +43,7 @@ def main() -> int:
         _log(f"start {case.key}")
         record = run_case(case, Path(job["out"]), timeout=job.get("timeout"))
         _log(f"end {case.key} ({record['status']})")
-        answers.write(json.dumps(record) + "\n")
+        dumps_line(answers, record)
     return 0
 
 

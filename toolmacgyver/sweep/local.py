@@ -19,6 +19,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+from .._json import dumps_line
 from .cases import SweepCase
 from .run import error_record
 
@@ -140,8 +141,7 @@ class LocalPool:
             watchdog.daemon = True
             watchdog.start()
         try:
-            proc.stdin.write(json.dumps(job) + "\n")
-            proc.stdin.flush()
+            dumps_line(proc.stdin, job)
             line = proc.stdout.readline()
         except (BrokenPipeError, OSError, ValueError):
             line = ""

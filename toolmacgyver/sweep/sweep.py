@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._json import dumps, dumps_line
 from ..errors import InputError
 from .cases import SweepCase
 from .summary import summarise
@@ -146,8 +147,7 @@ def run_sweep(
 
             def on_record(record: dict[str, Any]) -> None:
                 nonlocal done
-                runs.write(json.dumps(record) + "\n")
-                runs.flush()
+                dumps_line(runs, record)
                 latest[record["key"]] = record
                 done += 1
                 if on_progress is not None:
@@ -166,5 +166,5 @@ def _write_summary(cases: Sequence[SweepCase], latest: dict[str, dict[str, Any]]
     records = [latest[c.key] for c in cases if c.key in latest]
     rows = summarise(records)
     summary = {"builds": len(cases), "finished": sum(r["status"] == "done" for r in records), "rows": rows}
-    path.write_text(json.dumps(summary, indent=2) + "\n")
+    path.write_text(dumps(summary, indent=2) + "\n")
     return records, rows
