@@ -8,24 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from toolmacgyver.build import (
-    RADIAL_STEP_DEG,
-    BuildOptions,
-    _all_faces,
-    _faces_near,
-    _upright_box,
-    reference_components,
-    run_build,
-)
+from toolmacgyver.build import BuildOptions, reference_components, run_build
 from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import load_scenario
 
 #: A perceived cluster's centroid lies this close [m] (in the table plane) to its part's body.
 CENTROID_TOL = 0.03
-#: An upright box fitted to a dense cloud of a box matches its extents, faces and normals this closely.
-BOX_TOL = 2e-3
-#: A round part's side bearings [deg]: the footprint's sampled hull moves its centre a little.
-RADIAL_TOL_DEG = 3.0
 #: A part put back by a reset lies this close [m] to where it lay in the parked scene (it settles on the table).
 RESET_TOL = 0.005
 
@@ -52,57 +40,6 @@ def test_cli_rejects_an_unknown_scenario_in_one_line(tmp_path):
     )
     assert result.returncode == 2
     assert "no_such_task" in result.stderr and "Traceback" not in result.stderr
-
-
-def test_unknown_places_are_face_centres_of_the_upright_box_around_the_cloud():
-    """P is offered at the centre of the face it lies on, and at the neighbouring face near an edge; the
-    box follows a turned footprint; the bottom (on the table) is never offered."""
-    rng = np.random.default_rng(3)
-    turn = np.radians(25.0)
-    axes = np.array([[np.cos(turn), -np.sin(turn), 0.0], [np.sin(turn), np.cos(turn), 0.0], [0.0, 0.0, 1.0]])
-    half, centre = np.array([0.05, 0.02, 0.01]), np.array([0.1, -0.2, 0.81])
-    cloud = centre + (rng.uniform(-1, 1, (4000, 3)) * half) @ axes.T
-    box = _upright_box(cloud)
-    assert np.allclose(np.sort(box.half), np.sort(half), atol=BOX_TOL)
-    on_face = centre + axes @ [0.01, 0.019, 0.0]  # well inside the +v face
-    ((_, face_centre, normal),) = _faces_near(box, on_face)
-    assert abs(normal @ axes[:, 1]) > 1 - BOX_TOL and normal @ axes[:, 1] > 0
-    np.testing.assert_allclose(face_centre, centre + axes @ [0.0, 0.02, 0.0], atol=BOX_TOL)
-    near_edge = centre + axes @ [-0.049, 0.0, 0.0095]  # by the -u end and the top
-    assert [round(float(n[2])) for _, _, n in _faces_near(box, near_edge)] == [0, 1]
-    below = centre + axes @ [0.0, 0.0, -0.0099]  # on the bottom: offered at the nearest side instead
-    assert all(n[2] > -0.5 for _, _, n in _faces_near(box, below))
-
-
-def test_a_round_part_is_offered_all_round_its_rim_from_the_first_p():
-    """A dish's footprint has no faces: its sides are offered every RADIAL_STEP_DEG from P's bearing, on the
-    rim's circle, facing out; a magnet anywhere on the rim lies within half a step of one of them. A box
-    (a square fills 0.64 of its disc) keeps its faces."""
-    rng = np.random.default_rng(4)
-    radius, centre = 0.03, np.array([0.1, 0.0, 0.81])
-    angle = rng.uniform(0, 2 * np.pi, 4000)
-    r = radius * np.sqrt(rng.uniform(0, 1, 4000))
-    cloud = centre + np.column_stack([r * np.cos(angle), r * np.sin(angle), rng.uniform(-0.01, 0.01, 4000)])
-    p_bearing = np.radians(200.0)
-    p = centre + radius * np.array([np.cos(p_bearing), np.sin(p_bearing), 0.0])
-    box = _upright_box(cloud, toward=p)
-    assert box.round
-    sides = [face for face in _all_faces(box) if abs(face[2][2]) < 0.5]
-    assert len(sides) == round(360 / RADIAL_STEP_DEG) and len(_all_faces(box)) == len(sides) + 1
-    bearings = [np.degrees(np.arctan2(n[1], n[0])) % 360 for _, _, n in sides]
-    assert abs(bearings[0] - 200.0) < RADIAL_TOL_DEG
-    for _, point, normal in sides:
-        assert abs(np.hypot(*(point - centre)[:2]) - radius) < BOX_TOL
-        np.testing.assert_allclose(
-            normal[:2] / np.linalg.norm(normal[:2]), (point - centre)[:2] / radius, atol=0.05
-        )
-    for magnet_bearing in rng.uniform(0, 360, 20):
-        gaps = [abs((b - magnet_bearing + 180) % 360 - 180) for b in bearings]
-        assert min(gaps) <= RADIAL_STEP_DEG / 2 + RADIAL_TOL_DEG
-    ((_, _, normal),) = _faces_near(box, p)  # P on the rim: its own bearing's side
-    assert abs(np.degrees(np.arctan2(normal[1], normal[0])) % 360 - 200.0) < RADIAL_TOL_DEG
-    square = centre + rng.uniform(-1, 1, (4000, 3)) * [0.03, 0.03, 0.01]
-    assert not _upright_box(square).round
 
 
 def test_reference_components_put_the_grasp_part_first():

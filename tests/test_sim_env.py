@@ -38,7 +38,8 @@ def test_geometry_and_planner_import_neither_robosuite_nor_rerun():
 
     code = (
         "import sys, toolmacgyver, toolmacgyver.scenario, toolmacgyver.superquadric, toolmacgyver.segmentation, "
-        "toolmacgyver.planner, toolmacgyver.tools; print('robosuite' in sys.modules or 'rerun' in sys.modules)"
+        "toolmacgyver.planner, toolmacgyver.planner.places, toolmacgyver._json, toolmacgyver.tools; "
+        "print(any(m in sys.modules for m in ('robosuite', 'mujoco', 'rerun')))"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"

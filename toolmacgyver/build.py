@@ -26,6 +26,11 @@ import numpy as np
 
 from ._json import dumps, dumps_line, json_float, jsonable
 from .errors import InputError
+from .planner.places import EDGE_FRACTION as EDGE_FRACTION  # moved to the planner; kept for existing imports
+from .planner.places import RADIAL_STEP_DEG as RADIAL_STEP_DEG
+from .planner.places import ROUND_FOOTPRINT as ROUND_FOOTPRINT
+from .planner.places import SURFACE_RADIUS as SURFACE_RADIUS
+from .planner.places import construction_places
 
 AttachmentMode = Literal["known", "unknown"]
 #: The grip site waits here while the camera looks: above the robot's side of the table, out of view [m],
@@ -39,18 +44,6 @@ REFERENCE_POINTS = 2000
 #: With unknown attachments each construction takes several attempts (one per place tried), so the default
 #: attempt budget is the scenario's ``max_attempts`` times this.
 UNKNOWN_ATTEMPTS_FACTOR = 8
-#: Unknown attachments: a face's place is the outermost cloud point within this distance [m] of the line
-#: through the face's centre along its normal (see :func:`_surface`).
-SURFACE_RADIUS = 0.008
-#: Unknown attachments: a point P within this fraction of the largest normalised coordinate of the face it
-#: is on is also offered at the neighbouring face (P near an edge).
-EDGE_FRACTION = 0.75
-#: Unknown attachments: a footprint whose convex hull covers at least this fraction of the disc around it is
-#: round (a dish, a disc; a square covers 0.64): it has no faces, so its sides are offered every
-#: RADIAL_STEP_DEG [deg] around it, starting at the first P's bearing. A magnet anywhere on the rim then lies
-#: within half a step of one of them (22.5 deg at a 3 cm radius: 12 mm, inside a 15 mm capture).
-ROUND_FOOTPRINT = 0.85
-RADIAL_STEP_DEG = 45.0
 
 
 @dataclass(frozen=True)
@@ -633,11 +626,10 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
     Known attachments: the magnets the ranking chose (one place). Unknown attachments (paper, section V.B):
     the candidate attachment points P of every alignment, in the planner's order. A magnet has to sit flat
     on a face, so each P is offered at the centre of the face of the part that P is on (and of the
-    neighbouring face too when P is near an edge, see :data:`EDGE_FRACTION`), facing out of it, on the
-    part's own surface (:func:`_surface`); after every P, the action part's other faces, nearest the first P
-    first. The faces are those of the part's upright bounding box: the parts lie on the table, so their sides
-    are vertical and the box follows the cloud's footprint (:func:`_upright_box`); the bottom faces the table
-    and is never offered. Each pair of faces is tried once.
+    neighbouring face too when P is near an edge), facing out of it, on the part's own surface; after every
+    P, the action part's other faces, nearest the first P first. The faces are those of the part's upright
+    bounding box; the bottom faces the table and is never offered. Each pair of faces is tried once
+    (:func:`toolmacgyver.planner.places.construction_places`).
     """
     if attachments == "known":
         joint = construction.plans[0].joints[0]  # components (0, 1): the handle and the action part
@@ -648,141 +640,13 @@ def _places(env, seen, construction, attachments: str) -> list[tuple[_AttachPoin
                 _AttachPoint(target_part, int(joint.attachments[1]), None, "target"),
             )
         ]
-    places, tried = [], set()
-    parts = construction.parts[:2]
-    first = [np.asarray(construction.plans[0].joints[0].points_part[side]) for side in (0, 1)]
-    boxes = {part: _upright_box(seen.clouds[part], toward=first[side]) for side, part in enumerate(parts)}
-    for plan in [*construction.plans, None]:
-        sides = []
-        for side, role in ((0, "held"), (1, "target")):
-            part = parts[side]
-            if plan is not None:
-                faces = _faces_near(boxes[part], np.asarray(plan.joints[0].points_part[side]))
-            elif role == "held":
-                faces = _faces_near(boxes[part], first[side])
-            else:  # then every other face of the action part, nearest the first P first
-                faces = sorted(_all_faces(boxes[part]), key=lambda f: np.linalg.norm(f[1] - first[side]))
-            sides.append(
-                [
-                    (key, _AttachPoint(part, _surface(seen.clouds[part], point, normal), normal, role))
-                    for key, point, normal in faces
-                ]
-            )
-        for held_key, held in sides[0]:
-            for target_key, target in sides[1]:
-                if (held_key, target_key) not in tried:
-                    tried.add((held_key, target_key))
-                    places.append((held, target))
-    return places
-
-
-def _all_faces(box: _Box) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]]:
-    """The sides and the top of ``box``: ``(key, centre (3,), outward normal (3,))``; a round box's sides are
-    its radial directions (:func:`_radial_face`)."""
-    if box.round:
-        sides = [_radial_face(box, k) for k in range(round(360.0 / RADIAL_STEP_DEG))]
-    else:
-        sides = [
-            ((axis, sign), box.centre + sign * box.axes[:, axis] * box.half[axis], sign * box.axes[:, axis])
-            for axis, sign in ((0, 1), (0, -1), (1, 1), (1, -1))
-        ]
-    return [*sides, _top_face(box)]
-
-
-def _top_face(box: _Box) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
-    return (2, 1), box.centre + box.axes[:, 2] * box.half[2], box.axes[:, 2].copy()
-
-
-def _radial_face(box: _Box, k: int) -> tuple[tuple[int, int], np.ndarray, np.ndarray]:
-    """The ``k``-th side of a round box: outward along the box's first axis turned by k RADIAL_STEP_DEG about
-    the vertical, at the footprint's radius (the box's half width)."""
-    angle = np.radians(k * RADIAL_STEP_DEG)
-    u, v = box.axes[:, 0], box.axes[:, 1]
-    normal = np.cos(angle) * u + np.sin(angle) * v
-    return (3, k), box.centre + normal * box.half[0], normal
-
-
-def _surface(cloud: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """The part's own surface on the line through a box face's ``centre`` (3,) along its ``normal`` (3,):
-    the outermost cloud point within :data:`SURFACE_RADIUS` of the line, moved onto it. A face recessed
-    inside the box (the corner of an L) is found where it is, not at the box."""
-    offsets = cloud - centre
-    along = offsets @ normal
-    lateral = np.linalg.norm(offsets - np.outer(along, normal), axis=1)
-    near = lateral < SURFACE_RADIUS
-    return centre + float(along[near].max()) * normal if near.any() else centre
-
-
-@dataclass(frozen=True)
-class _Box:
-    """An upright box: centre (3,) [m], axes (3, 3) (columns: two horizontal, then +z), half extents (3,)."""
-
-    centre: np.ndarray
-    axes: np.ndarray
-    half: np.ndarray
-    round: bool = False
-
-
-def _upright_box(cloud: np.ndarray, toward: np.ndarray | None = None) -> _Box:
-    """The smallest-footprint box with vertical sides around a part's cloud (n, 3) lying on the table: the
-    footprint's minimum-area rectangle (over the directions of its convex hull's edges), its height from the
-    cloud's lowest to highest point.
-
-    A round footprint (:data:`ROUND_FOOTPRINT`) has no meaningful rectangle: its box is square, centred on the
-    footprint, with its first axis towards ``toward`` (3,) [m] where given (the first P: its radial sides start
-    there), and ``round`` set."""
-    from scipy.spatial import ConvexHull
-
-    xy = cloud[:, :2]
-    footprint = ConvexHull(xy)
-    hull = xy[footprint.vertices]
-    edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
-    best = None
-    for angle in np.unique(np.round(np.arctan2(edges[:, 1], edges[:, 0]) % (np.pi / 2), 9)):
-        u = np.array([np.cos(angle), np.sin(angle)])
-        v = np.array([-u[1], u[0]])
-        lo, hi = np.array([hull @ u, hull @ v]).min(axis=1), np.array([hull @ u, hull @ v]).max(axis=1)
-        area = float(np.prod(hi - lo))
-        if best is None or area < best[0]:
-            best = (area, u, v, lo, hi)
-    _, u, v, lo, hi = best
-    mid = (lo + hi) / 2
-    z_lo, z_hi = float(cloud[:, 2].min()), float(cloud[:, 2].max())
-    middle = mid[0] * u + mid[1] * v
-    footprint_half = (hi - lo) / 2
-    reach = float(np.linalg.norm(hull - middle, axis=1).max())
-    is_round = footprint.volume >= ROUND_FOOTPRINT * np.pi * reach**2  # ConvexHull.volume: the area in 2-D
-    if is_round:
-        bearing = np.asarray(toward, dtype=float)[:2] - middle if toward is not None else np.zeros(2)
-        u = bearing / np.linalg.norm(bearing) if np.linalg.norm(bearing) > 1e-9 else np.array([1.0, 0.0])
-        v = np.array([-u[1], u[0]])
-        footprint_half = np.full(2, footprint_half.max())
-    axes = np.column_stack([[*u, 0.0], [*v, 0.0], [0.0, 0.0, 1.0]])
-    centre = np.array([*middle, (z_lo + z_hi) / 2])
-    return _Box(centre, axes, np.array([*footprint_half, (z_hi - z_lo) / 2]), round=is_round)
-
-
-def _faces_near(box: _Box, point: np.ndarray) -> list[tuple[tuple[int, int], np.ndarray, np.ndarray]]:
-    """The faces of ``box`` at ``point`` (3,) [m, world]: ``(key, centre (3,), outward normal (3,))`` of the
-    face whose normalised coordinate is largest, then of the next one when it reaches
-    :data:`EDGE_FRACTION` of it. The bottom (on the table) is never one of them."""
-    local = box.axes.T @ (point - box.centre) / box.half
-    if box.round:  # the top where P is over it, else the radial side nearest P's bearing (and the top)
-        lateral = float(np.hypot(local[0], local[1]))
-        step = round(np.degrees(np.arctan2(local[1], local[0])) / RADIAL_STEP_DEG)
-        side = _radial_face(box, step % round(360.0 / RADIAL_STEP_DEG))
-        if local[2] > lateral:
-            return [_top_face(box), side] if lateral >= EDGE_FRACTION * local[2] else [_top_face(box)]
-        return [side, _top_face(box)] if local[2] >= EDGE_FRACTION * lateral else [side]
-    order = [k for k in np.argsort(-np.abs(local)) if not (k == 2 and local[k] < 0)]
-    faces = []
-    for rank, axis in enumerate(order[:2]):
-        if rank == 1 and abs(local[axis]) < EDGE_FRACTION * abs(local[order[0]]):
-            break
-        sign = 1.0 if local[axis] >= 0 else -1.0
-        normal = sign * box.axes[:, axis]
-        faces.append(((int(axis), int(sign)), box.centre + normal * box.half[axis], normal))
-    return faces
+    return [
+        (
+            _AttachPoint(held.part, held.point, held.normal, "held"),
+            _AttachPoint(target.part, target.point, target.normal, "target"),
+        )
+        for (held, target), *_ in construction_places(construction, seen.clouds)
+    ]
 
 
 # -- helpers -----------------------------------------------------------------------------------------------
