@@ -52,13 +52,14 @@ def test_reference_components_put_the_grasp_part_first():
 
 @pytest.fixture(scope="module")
 def parked_hammer():
-    from toolmacgyver.build import _park, _reset_scene, make_build_env
+    from toolmacgyver.build import make_build_env
+    from toolmacgyver.build.scene import park, reset_scene
     from toolmacgyver.control import Arm
 
     spec = load_scenario("hammer")
     env = make_build_env(spec, BuildOptions())
-    _reset_scene(env, 0)
-    _park(env, Arm(env))
+    reset_scene(env, 0)
+    park(env, Arm(env))
     yield env
     env.close()
 
@@ -97,18 +98,19 @@ def test_known_attachments_are_the_magnets_in_the_world(parked_hammer):
 def test_a_known_target_is_read_after_the_reset_not_where_the_last_attempt_left_it(parked_hammer):
     """The magnet to attach to is chosen by index and found in the scene once it is put back: the attempt
     before may have carried the part off (a spoon's scoop ends lifted out of the bowl)."""
-    from toolmacgyver.build import _AttachPoint, _reset_scene
+    from toolmacgyver.build.places import AttachPoint
+    from toolmacgyver.build.scene import reset_scene
 
     env = parked_hammer
     model, data = env.sim.model._model, env.sim.data._data
-    target = _AttachPoint("D", 0, None, "target")
+    target = AttachPoint("D", 0, None, "target")
     site = model.site(env.parts["D"].magnet_sites[0]).id
     initial = data.site_xpos[site].copy()
     adr = env._free_qpos(env.parts["D"])
     data.qpos[adr : adr + 3] += [0.0, 0.1, 0.2]  # the last attempt left D up in the air
     mujoco.mj_forward(model, data)
     assert np.linalg.norm(target.in_world(env).point - initial) > 0.1
-    _reset_scene(env, 0)
+    reset_scene(env, 0)
     placed = target.in_world(env)
     np.testing.assert_allclose(placed.point, initial, atol=RESET_TOL)  # the parked scene had settled a little
     assert placed.axis @ data.site_xmat[site].reshape(3, 3)[:, 2] == pytest.approx(1.0)
@@ -119,15 +121,20 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
 ):
     """Unknown attachments: every place of a construction starts with the same pick, so a failed pick ends
     the construction; a failed attach tries the next place."""
-    import toolmacgyver.build as build
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.build import Attempt
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
-        handle = construction.parts[0]
-        reason = "pick: grasp failed: too wide" if handle == "B" else "attach: timeout: no magnets engaged"
-        return build.Attempt(index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason)
+    def fake_attempt(env, spec, candidate, *, index, **_):
+        construction = candidate.construction
+        reason = (
+            "pick: grasp failed: too wide" if construction.parts[0] == "B" else "attach: timeout: no magnets"
+        )
+        return Attempt.of(construction, candidate.rank, candidate.plan, index, reason=reason)
 
-    monkeypatch.setattr(build, "_attempt", fake_attempt)
-    monkeypatch.setattr(build, "_plan_attempt", lambda *args: (None, None))  # every place is buildable
+    monkeypatch.setattr(loop, "run_attempt", fake_attempt)
+    monkeypatch.setattr(
+        loop, "plan_attempt", lambda *args, **kwargs: (None, None)
+    )  # every place is buildable
     report = run_build(
         "hammer",
         BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path),
@@ -149,36 +156,31 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     """A place the arm cannot reach from any grasp is a planning result: nothing moves, it is logged with
     ``physical: false`` and the budget counts only the attempts really built; a part that cannot be held
     ends its construction's places."""
-    import toolmacgyver.build as build
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.build import Attempt
 
     built = []
 
-    def fake_plan(env, options, construction, held, target, rank, plan_index, index):
-        handle = construction.parts[0]
-        if handle in "BC" and plan_index == 0:
+    def fake_plan(env, candidate, *, seed, index):
+        construction, handle = candidate.construction, candidate.construction.parts[0]
+        if handle in "BC" and candidate.plan == 0:
             return None, None  # the first place of B's and C's constructions is within reach
         reason = (
             "plan: grasp failed: too wide" if handle == "A" else "plan: unreachable: from none of 9 grasps"
         )
-        return None, build.Attempt(
-            index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason, physical=False
+        return None, Attempt.of(
+            construction, candidate.rank, candidate.plan, index, reason=reason, physical=False
         )
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
-        built.append((tuple(construction.parts), plan_index))
-        return build.Attempt(
-            index,
-            tuple(construction.parts),
-            rank,
-            plan_index,
-            0.0,
-            {},
-            False,
-            "attach: timeout: no engagement",
+    def fake_attempt(env, spec, candidate, *, index, **_):
+        construction = candidate.construction
+        built.append((tuple(construction.parts), candidate.plan))
+        return Attempt.of(
+            construction, candidate.rank, candidate.plan, index, reason="attach: timeout: no engagement"
         )
 
-    monkeypatch.setattr(build, "_plan_attempt", fake_plan)
-    monkeypatch.setattr(build, "_attempt", fake_attempt)
+    monkeypatch.setattr(loop, "plan_attempt", fake_plan)
+    monkeypatch.setattr(loop, "run_attempt", fake_attempt)
     report = run_build(
         "hammer", BuildOptions(attachments="unknown", max_attempts=8, out_dir=tmp_path), env=parked_hammer
     )

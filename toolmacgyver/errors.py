@@ -15,3 +15,8 @@ class InputError(ToolMacgyverError, ValueError):
 
 class EnvironmentProblem(ToolMacgyverError, RuntimeError):
     """The installed environment (packages, rendering backend) cannot do what was asked."""
+
+
+class NotSupportedError(ToolMacgyverError, NotImplementedError):
+    """A request the planner can express but this release cannot carry out physically (e.g. building a tool
+    of more than two parts)."""

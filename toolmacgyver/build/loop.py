@@ -1,0 +1,198 @@
+"""The build-and-test loop: perceive and rank once, then try the constructions in rank order, each at its
+places in order, until one works or the attempt budget is spent.
+
+Planning is not an attempt: a place the planner finds it cannot build from where the parts lie is logged
+(``physical: false``) and does not count against the budget. A construction whose grasp part cannot be held,
+or picked up, is left after that place: the pick is the same whatever the place.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .attempt import Candidate, StageHook, plan_attempt, run_attempt
+from .options import BuildOptions
+from .outputs import AttemptLog, write_summary
+from .places import places
+from .records import Attempt, BuildReport
+from .scene import initial_scene, look, make_build_env, rank_seen
+
+
+def run_build(
+    scenario,
+    options: BuildOptions = BuildOptions(),  # noqa: B008 (frozen: an immutable default)
+    *,
+    on_ranking: Callable[[Any], None] | None = None,
+    on_attempt: Callable[[Attempt], None] | None = None,
+    on_perception: Callable[[Any, Any], None] | None = None,
+    on_attempt_start: Callable[[int, Any], None] | None = None,
+    on_planning: Callable[[Attempt], None] | None = None,
+    on_stage: StageHook | None = None,
+    env=None,
+) -> BuildReport:
+    """Perceive, rank, then build and test constructions in rank order until one succeeds.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A scenario name in ``tasks/``, a spec path, or a loaded spec.
+    options : BuildOptions
+    on_perception : callable, optional
+        Called as ``on_perception(env, perception)`` once the parts are seen (env: the live environment).
+    on_ranking, on_attempt : callable, optional
+        Called with the ranking once it is known, and with each attempt as it ends (after it is logged).
+    on_attempt_start : callable, optional
+        Called as ``on_attempt_start(index, construction)`` before an attempt resets the scene.
+    on_planning : callable, optional
+        Called with each construction (place) the planner found it cannot build from where the parts lie
+        (an :class:`Attempt` with ``physical=False``; it does not count against the budget).
+    on_stage : callable, optional
+        Called as ``on_stage(name, seconds, outcome)`` as each stage ends: ``"setup"``, ``"perceive"``,
+        ``"rank"``, then ``"attempt K: pick"``, ``"attempt K: attach"`` and the test's name per attempt, with
+        its wall time [s] and ``"ok"`` or the reason it failed.
+    env : ToolConstructionEnv, optional
+        An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
+
+    Raises
+    ------
+    NotSupportedError
+        A construction of more than two parts (:func:`toolmacgyver.build.attempt.check_buildable`), before
+        the arm moves for it.
+    """
+    from ..scenario import Scenario, load_scenario
+
+    spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    from ..control.workspace import check_reach
+
+    check_reach(spec, options.robot)  # a part beyond the arm: say so before minutes of setup
+    hooks = _Hooks(on_ranking, on_attempt, on_perception, on_attempt_start, on_planning, on_stage)
+    run = _Run(spec, options, hooks)
+    owns_env = env is None
+    env = env if env is not None else make_build_env(spec, options)
+    try:
+        return run.perceive_rank_and_build(env)
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM through the CLI: keep what finished, then stop
+        run.report(interrupted=True)
+        raise
+    finally:
+        if owns_env:
+            env.close()
+
+
+@dataclass(frozen=True)
+class _Hooks:
+    """The callbacks of :func:`run_build`."""
+
+    on_ranking: Callable[[Any], None] | None = None
+    on_attempt: Callable[[Attempt], None] | None = None
+    on_perception: Callable[[Any, Any], None] | None = None
+    on_attempt_start: Callable[[int, Any], None] | None = None
+    on_planning: Callable[[Attempt], None] | None = None
+    on_stage: StageHook | None = None
+
+
+class _Run:
+    """One run of the loop: its stage timings, what it saw and ranked, its attempts and planning refusals so
+    far, and its log."""
+
+    def __init__(self, spec, options: BuildOptions, hooks: _Hooks):
+        self.spec, self.options, self.hooks = spec, options, hooks
+        self.timings: dict[str, float] = {}
+        self.start = self.clock = time.perf_counter()
+        self.log = AttemptLog(options.out_dir)
+        self.ranking = self.seen = None
+        self.attempts: list[Attempt] = []
+        self.planning: list[Attempt] = []
+
+    def lap(self, stage: str) -> None:
+        """Time ``stage`` since the last lap (and report it, but the whole loop's)."""
+        now = time.perf_counter()
+        self.timings[stage] = round(now - self.clock, 3)
+        self.clock = now
+        if self.hooks.on_stage is not None and stage != "build_and_test":
+            self.hooks.on_stage(stage, self.timings[stage], "ok")
+
+    def report(self, *, interrupted: bool = False) -> BuildReport:
+        """The report of what has finished, written to ``summary.json``."""
+        self.timings["total"] = round(time.perf_counter() - self.start, 3)
+        done = BuildReport(
+            self.spec.name,
+            self.options.robot,
+            self.options.attachments,
+            self.options.seed,
+            self.ranking,
+            self.seen,
+            self.attempts,
+            self.log.path,
+            self.log.summary_path,
+            self.timings,
+            self.planning,
+            interrupted,
+        )
+        write_summary(done)
+        return done
+
+    def perceive_rank_and_build(self, env) -> BuildReport:
+        options, hooks = self.options, self.hooks
+        initial_scene(env, options.seed)
+        self.lap("setup")
+        rng = np.random.default_rng(options.seed)
+        self.seen = look(env, rng=rng)
+        self.lap("perceive")
+        if hooks.on_perception is not None:
+            hooks.on_perception(env, self.seen)
+        self.ranking = rank_seen(self.spec, env, self.seen, options.attachments, rng=rng)
+        self.lap("rank")
+        if hooks.on_ranking is not None:
+            hooks.on_ranking(self.ranking)
+        limit = options.attempt_budget(self.spec.build.max_attempts)
+        with self.log:
+            for rank_index, construction in enumerate(self.ranking):
+                if not math.isfinite(construction.e_const) or len(self.attempts) >= limit:
+                    break  # the rest have a part without magnets (e_att = inf): nothing to attach
+                self.try_places(env, rank_index, construction, limit=limit)
+                if self.attempts and self.attempts[-1].success:
+                    break
+        self.lap("build_and_test")
+        return self.report()
+
+    def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
+        """Try ``construction`` at its places in order: plan each, build what can be built, until one works,
+        its pick fails, its grasp part cannot be held, or the budget is spent."""
+        hooks, seed = self.hooks, self.options.seed
+        for plan_index, place in enumerate(places(self.seen, construction, self.options.attachments)):
+            if len(self.attempts) >= limit:
+                break
+            candidate = Candidate(construction, rank_index, plan_index, place)
+            grasp, refusal = plan_attempt(env, candidate, seed=seed, index=len(self.attempts))
+            if refusal is not None:
+                self.planning.append(refusal)
+                self.log.append(refusal)
+                if hooks.on_planning is not None:
+                    hooks.on_planning(refusal)
+                if refusal.reason.startswith("plan: grasp failed"):
+                    break  # the part cannot be held: no place of this construction can be built
+                continue
+            if hooks.on_attempt_start is not None:
+                hooks.on_attempt_start(len(self.attempts), construction)
+            attempt = run_attempt(
+                env,
+                self.spec,
+                candidate,
+                seed=seed,
+                index=len(self.attempts),
+                grasp=grasp,
+                on_stage=hooks.on_stage,
+            )
+            self.log.append(attempt)
+            self.attempts.append(attempt)
+            if hooks.on_attempt is not None:
+                hooks.on_attempt(attempt)
+            if attempt.success or attempt.reason.startswith("pick:"):
+                break  # a pick does not depend on the place: the other places would fail the same way

@@ -1,0 +1,69 @@
+"""How to run a build: :class:`BuildOptions` and the loop's constants."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from ..errors import InputError
+
+AttachmentMode = Literal["known", "unknown"]
+#: The grip site waits here while the camera looks: above the robot's side of the table, out of view [m],
+#: relative to the table top's centre.
+PARK_OFFSET = (-0.36, 0.0, 0.45)
+#: Control steps the scene settles for after parking, before the camera looks (a park that is already in
+#: place steps nothing, and the parts would be seen still dropping onto the table).
+SETTLE_STEPS = 10
+#: Points sampled on each reference component for fitting and alignment.
+REFERENCE_POINTS = 2000
+#: With unknown attachments each construction takes several attempts (one per place tried), so the default
+#: attempt budget is the scenario's ``max_attempts`` times this.
+UNKNOWN_ATTEMPTS_FACTOR = 8
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """How to run a build.
+
+    Attributes
+    ----------
+    robot : str
+        A robot with a MINK_ARM_IK config in ``controllers/`` (``"Panda"``, ``"Sawyer"``).
+    attachments : "known" or "unknown"
+        Whether the planner knows where the magnets are (paper, section V.B).
+    seed : int
+        Seeds the part placements, the segmentation's RANSAC and the fits.
+    max_attempts : int or None
+        Attempts before giving up; the scenario's ``[build] max_attempts`` when None.
+    out_dir : Path
+        Where ``attempts.jsonl`` and ``summary.json`` go.
+    """
+
+    robot: str = "Panda"
+    attachments: AttachmentMode = "known"
+    seed: int = 0
+    max_attempts: int | None = None
+    out_dir: Path = Path("logs/build")
+
+    def __post_init__(self) -> None:
+        from ..control.controller import available_robots
+
+        robots = available_robots()
+        if self.robot not in robots:
+            raise InputError(
+                f"robot {self.robot!r} has no MINK_ARM_IK controller config; robots with one: {', '.join(robots)}"
+            )
+        if self.attachments not in ("known", "unknown"):
+            raise InputError(f"attachments must be 'known' or 'unknown', got {self.attachments!r}")
+        if self.max_attempts is not None and (
+            not isinstance(self.max_attempts, int) or self.max_attempts < 1
+        ):
+            raise InputError(f"max_attempts must be a positive integer, got {self.max_attempts!r}")
+
+    def attempt_budget(self, scenario_max_attempts: int) -> int:
+        """Physical attempts allowed: ``max_attempts``, else the scenario's, times
+        :data:`UNKNOWN_ATTEMPTS_FACTOR` with unknown attachments (one attempt per place tried)."""
+        return self.max_attempts or scenario_max_attempts * (
+            UNKNOWN_ATTEMPTS_FACTOR if self.attachments == "unknown" else 1
+        )

@@ -1,0 +1,121 @@
+"""Where the arm joins the parts of a construction: a :data:`Place` per way to try it, a :class:`JointPlace`
+per joint, an :class:`AttachPoint` per side, in the frames the motion primitives take them in.
+
+Known attachments: the magnets the ranking chose (one place). Unknown attachments (paper, section V.B): the
+faces around the candidate attachment points P of every alignment, in the planner's order
+(:func:`toolmacgyver.planner.places.construction_places`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..planner.places import construction_places
+
+
+@dataclass(frozen=True)
+class AttachPoint:
+    """Where one side of a joint attaches: a magnet index (known) or a point and outward axis (unknown).
+
+    Attributes
+    ----------
+    part : str
+        The part it is on.
+    point : int or (3,) float
+        A magnet index of the part, or a point [m] (world frame, or the part's body frame after
+        :meth:`in_body_frame`).
+    axis : (3,) float or None
+        The outward unit axis at ``point``, same frame; None for a magnet index.
+    role : str
+        ``"held"`` (the side the arm brings) or ``"target"`` (the side lying on the table): names the record.
+    """
+
+    part: str
+    point: Any
+    axis: np.ndarray | None
+    role: str
+
+    def in_body_frame(self, env) -> AttachPoint:
+        """A world point and axis (unknown attachments) in the body frame of ``self.part`` at its pose now;
+        a magnet index (known attachments) as it is."""
+        if isinstance(self.point, int | np.integer):
+            return self
+        from ..control import Pose
+
+        position, quat_wxyz = env.part_pose(self.part)
+        rotation = Pose(position, quat_wxyz).rotation
+        axis = None if self.axis is None else rotation.T @ self.axis
+        return AttachPoint(self.part, rotation.T @ (np.asarray(self.point) - position), axis, self.role)
+
+    def in_world(self, env) -> AttachPoint:
+        """A magnet index (known attachments) as its world point and outward axis in the scene now; a world
+        point (unknown attachments) as it is."""
+        if not isinstance(self.point, int | np.integer):
+            return self
+        data = env.sim.data._data
+        site = env.sim.model._model.site(env.parts[self.part].magnet_sites[int(self.point)]).id
+        return AttachPoint(
+            self.part, data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy(), self.role
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """``{role}_magnet``, or ``{role}_point`` and ``{role}_axis``: the keys of an attempt's record."""
+        if isinstance(self.point, int | np.integer):
+            return {f"{self.role}_magnet": int(self.point)}
+        return {
+            f"{self.role}_point": np.asarray(self.point).tolist(),
+            f"{self.role}_axis": None if self.axis is None else np.asarray(self.axis).tolist(),
+        }
+
+
+class JointPlace(NamedTuple):
+    """One joint (j, k) of a construction: the side on the part at component j (``held``, brought by the arm)
+    and the side on the part at k (``target``)."""
+
+    held: AttachPoint
+    target: AttachPoint
+
+
+Place = tuple[JointPlace, ...]
+"""One way to build a construction: a :class:`JointPlace` per joint, in the order of the plans' joints (the
+first joins the grasp part, component 0)."""
+
+
+def places(seen, construction, attachments: str) -> list[Place]:
+    """The places to build ``construction`` at, in the order to try them.
+
+    Parameters
+    ----------
+    seen : Perception
+        The perceived parts (``seen.clouds``: part -> (n, 3) [m], world frame).
+    construction : Construction
+        A ranked construction of those parts.
+    attachments : "known" or "unknown"
+        Known: one place, the magnets the ranking chose at each joint. Unknown: the faces of the parts around
+        each candidate attachment point P, on the parts' surfaces (world frame), as
+        :func:`toolmacgyver.planner.places.construction_places` orders them; each pair of faces once.
+    """
+    if attachments == "known":
+        parts = construction.parts
+        return [
+            tuple(
+                JointPlace(
+                    AttachPoint(parts[joint.components[0]], int(joint.attachments[0]), None, "held"),
+                    AttachPoint(parts[joint.components[1]], int(joint.attachments[1]), None, "target"),
+                )
+                for joint in construction.plans[0].joints
+            )
+        ]
+    return [
+        tuple(
+            JointPlace(
+                AttachPoint(held.part, held.point, held.normal, "held"),
+                AttachPoint(target.part, target.point, target.normal, "target"),
+            )
+            for held, target in place
+        )
+        for place in construction_places(construction, seen.clouds)
+    ]
