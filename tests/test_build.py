@@ -196,6 +196,48 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     assert len(lines) == len(report.attempts) + len(report.planning)
 
 
+def _three_parts():
+    """A known-attachment construction B+C+D of a three-component tool: joints (0, 1) and (1, 2)."""
+    from toolmacgyver.planner import AttachmentPlan, Construction, JointFit
+
+    joints = tuple(
+        JointFit(jk, np.zeros(3), (np.zeros(3), np.zeros(3)), magnets)
+        for jk, magnets in [((0, 1), (0, 0)), ((1, 2), (1, 0))]
+    )
+    plan = AttachmentPlan((np.eye(4),) * 3, (0.0,) * 3, joints)
+    return Construction(
+        ("B", "C", "D"), (1, 2, 3), 0.0, 0.0, 0.0, 0.0, 1.0, (0, 0, 1, 0), make_plans=lambda: (plan,)
+    )
+
+
+def test_a_place_has_a_joint_place_per_joint_and_more_than_one_is_not_supported():
+    from toolmacgyver.build.attempt import check_buildable
+    from toolmacgyver.build.places import places
+    from toolmacgyver.errors import NotSupportedError
+
+    ((first, second),) = places(None, _three_parts(), "known")
+    assert (first.held.part, first.held.point, first.target.part, first.target.point) == ("B", 0, "C", 0)
+    assert (second.held.part, second.held.point, second.target.part, second.target.point) == ("C", 1, "D", 0)
+    check_buildable((first,))
+    with pytest.raises(NotSupportedError, match=r"B\+C\+D has 2 joints"):
+        check_buildable((first, second))
+
+
+def test_a_construction_of_three_parts_is_refused_before_the_arm_moves(parked_hammer, tmp_path, monkeypatch):
+    """m > 2: no primitive yet brings the assembly in the hand to a third part; the build says so before the
+    first plan resets the scene, and logs no attempt."""
+    import toolmacgyver.build.attempt as attempt
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.errors import NotSupportedError
+
+    resets = []
+    monkeypatch.setattr(loop, "rank_seen", lambda *args, **kwargs: [_three_parts()])
+    monkeypatch.setattr(attempt, "reset_scene", lambda *args: resets.append(args))
+    with pytest.raises(NotSupportedError, match="no primitive"):
+        run_build("hammer", BuildOptions(out_dir=tmp_path), env=parked_hammer)
+    assert resets == [] and (tmp_path / "attempts.jsonl").read_text() == ""
+
+
 @pytest.mark.slow
 def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
     attempts_seen, stages = [], []
