@@ -8,24 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from toolmacgyver.build import (
-    RADIAL_STEP_DEG,
-    BuildOptions,
-    _all_faces,
-    _faces_near,
-    _upright_box,
-    reference_components,
-    run_build,
-)
+from toolmacgyver.build import BuildOptions, reference_components, run_build
 from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import load_scenario
 
 #: A perceived cluster's centroid lies this close [m] (in the table plane) to its part's body.
 CENTROID_TOL = 0.03
-#: An upright box fitted to a dense cloud of a box matches its extents, faces and normals this closely.
-BOX_TOL = 2e-3
-#: A round part's side bearings [deg]: the footprint's sampled hull moves its centre a little.
-RADIAL_TOL_DEG = 3.0
 #: A part put back by a reset lies this close [m] to where it lay in the parked scene (it settles on the table).
 RESET_TOL = 0.005
 
@@ -54,57 +42,6 @@ def test_cli_rejects_an_unknown_scenario_in_one_line(tmp_path):
     assert "no_such_task" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_unknown_places_are_face_centres_of_the_upright_box_around_the_cloud():
-    """P is offered at the centre of the face it lies on, and at the neighbouring face near an edge; the
-    box follows a turned footprint; the bottom (on the table) is never offered."""
-    rng = np.random.default_rng(3)
-    turn = np.radians(25.0)
-    axes = np.array([[np.cos(turn), -np.sin(turn), 0.0], [np.sin(turn), np.cos(turn), 0.0], [0.0, 0.0, 1.0]])
-    half, centre = np.array([0.05, 0.02, 0.01]), np.array([0.1, -0.2, 0.81])
-    cloud = centre + (rng.uniform(-1, 1, (4000, 3)) * half) @ axes.T
-    box = _upright_box(cloud)
-    assert np.allclose(np.sort(box.half), np.sort(half), atol=BOX_TOL)
-    on_face = centre + axes @ [0.01, 0.019, 0.0]  # well inside the +v face
-    ((_, face_centre, normal),) = _faces_near(box, on_face)
-    assert abs(normal @ axes[:, 1]) > 1 - BOX_TOL and normal @ axes[:, 1] > 0
-    np.testing.assert_allclose(face_centre, centre + axes @ [0.0, 0.02, 0.0], atol=BOX_TOL)
-    near_edge = centre + axes @ [-0.049, 0.0, 0.0095]  # by the -u end and the top
-    assert [round(float(n[2])) for _, _, n in _faces_near(box, near_edge)] == [0, 1]
-    below = centre + axes @ [0.0, 0.0, -0.0099]  # on the bottom: offered at the nearest side instead
-    assert all(n[2] > -0.5 for _, _, n in _faces_near(box, below))
-
-
-def test_a_round_part_is_offered_all_round_its_rim_from_the_first_p():
-    """A dish's footprint has no faces: its sides are offered every RADIAL_STEP_DEG from P's bearing, on the
-    rim's circle, facing out; a magnet anywhere on the rim lies within half a step of one of them. A box
-    (a square fills 0.64 of its disc) keeps its faces."""
-    rng = np.random.default_rng(4)
-    radius, centre = 0.03, np.array([0.1, 0.0, 0.81])
-    angle = rng.uniform(0, 2 * np.pi, 4000)
-    r = radius * np.sqrt(rng.uniform(0, 1, 4000))
-    cloud = centre + np.column_stack([r * np.cos(angle), r * np.sin(angle), rng.uniform(-0.01, 0.01, 4000)])
-    p_bearing = np.radians(200.0)
-    p = centre + radius * np.array([np.cos(p_bearing), np.sin(p_bearing), 0.0])
-    box = _upright_box(cloud, toward=p)
-    assert box.round
-    sides = [face for face in _all_faces(box) if abs(face[2][2]) < 0.5]
-    assert len(sides) == round(360 / RADIAL_STEP_DEG) and len(_all_faces(box)) == len(sides) + 1
-    bearings = [np.degrees(np.arctan2(n[1], n[0])) % 360 for _, _, n in sides]
-    assert abs(bearings[0] - 200.0) < RADIAL_TOL_DEG
-    for _, point, normal in sides:
-        assert abs(np.hypot(*(point - centre)[:2]) - radius) < BOX_TOL
-        np.testing.assert_allclose(
-            normal[:2] / np.linalg.norm(normal[:2]), (point - centre)[:2] / radius, atol=0.05
-        )
-    for magnet_bearing in rng.uniform(0, 360, 20):
-        gaps = [abs((b - magnet_bearing + 180) % 360 - 180) for b in bearings]
-        assert min(gaps) <= RADIAL_STEP_DEG / 2 + RADIAL_TOL_DEG
-    ((_, _, normal),) = _faces_near(box, p)  # P on the rim: its own bearing's side
-    assert abs(np.degrees(np.arctan2(normal[1], normal[0])) % 360 - 200.0) < RADIAL_TOL_DEG
-    square = centre + rng.uniform(-1, 1, (4000, 3)) * [0.03, 0.03, 0.01]
-    assert not _upright_box(square).round
-
-
 def test_reference_components_put_the_grasp_part_first():
     spec = load_scenario("hammer")
     components = reference_components(spec, rng=np.random.default_rng(0))
@@ -115,13 +52,14 @@ def test_reference_components_put_the_grasp_part_first():
 
 @pytest.fixture(scope="module")
 def parked_hammer():
-    from toolmacgyver.build import _park, _reset_scene, make_build_env
+    from toolmacgyver.build import make_build_env
+    from toolmacgyver.build.scene import park, reset_scene
     from toolmacgyver.control import Arm
 
     spec = load_scenario("hammer")
     env = make_build_env(spec, BuildOptions())
-    _reset_scene(env, 0)
-    _park(env, Arm(env))
+    reset_scene(env, 0)
+    park(env, Arm(env))
     yield env
     env.close()
 
@@ -160,18 +98,19 @@ def test_known_attachments_are_the_magnets_in_the_world(parked_hammer):
 def test_a_known_target_is_read_after_the_reset_not_where_the_last_attempt_left_it(parked_hammer):
     """The magnet to attach to is chosen by index and found in the scene once it is put back: the attempt
     before may have carried the part off (a spoon's scoop ends lifted out of the bowl)."""
-    from toolmacgyver.build import _AttachPoint, _reset_scene
+    from toolmacgyver.build.places import AttachPoint
+    from toolmacgyver.build.scene import reset_scene
 
     env = parked_hammer
     model, data = env.sim.model._model, env.sim.data._data
-    target = _AttachPoint("D", 0, None, "target")
+    target = AttachPoint("D", 0, None, "target")
     site = model.site(env.parts["D"].magnet_sites[0]).id
     initial = data.site_xpos[site].copy()
     adr = env._free_qpos(env.parts["D"])
     data.qpos[adr : adr + 3] += [0.0, 0.1, 0.2]  # the last attempt left D up in the air
     mujoco.mj_forward(model, data)
     assert np.linalg.norm(target.in_world(env).point - initial) > 0.1
-    _reset_scene(env, 0)
+    reset_scene(env, 0)
     placed = target.in_world(env)
     np.testing.assert_allclose(placed.point, initial, atol=RESET_TOL)  # the parked scene had settled a little
     assert placed.axis @ data.site_xmat[site].reshape(3, 3)[:, 2] == pytest.approx(1.0)
@@ -182,15 +121,20 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
 ):
     """Unknown attachments: every place of a construction starts with the same pick, so a failed pick ends
     the construction; a failed attach tries the next place."""
-    import toolmacgyver.build as build
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.build import Attempt
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
-        handle = construction.parts[0]
-        reason = "pick: grasp failed: too wide" if handle == "B" else "attach: timeout: no magnets engaged"
-        return build.Attempt(index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason)
+    def fake_attempt(env, spec, candidate, *, index, **_):
+        construction = candidate.construction
+        reason = (
+            "pick: grasp failed: too wide" if construction.parts[0] == "B" else "attach: timeout: no magnets"
+        )
+        return Attempt.of(construction, candidate.rank, candidate.plan, index, reason=reason)
 
-    monkeypatch.setattr(build, "_attempt", fake_attempt)
-    monkeypatch.setattr(build, "_plan_attempt", lambda *args: (None, None))  # every place is buildable
+    monkeypatch.setattr(loop, "run_attempt", fake_attempt)
+    monkeypatch.setattr(
+        loop, "plan_attempt", lambda *args, **kwargs: (None, None)
+    )  # every place is buildable
     report = run_build(
         "hammer",
         BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path),
@@ -212,36 +156,31 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     """A place the arm cannot reach from any grasp is a planning result: nothing moves, it is logged with
     ``physical: false`` and the budget counts only the attempts really built; a part that cannot be held
     ends its construction's places."""
-    import toolmacgyver.build as build
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.build import Attempt
 
     built = []
 
-    def fake_plan(env, options, construction, held, target, rank, plan_index, index):
-        handle = construction.parts[0]
-        if handle in "BC" and plan_index == 0:
+    def fake_plan(env, candidate, *, seed, index):
+        construction, handle = candidate.construction, candidate.construction.parts[0]
+        if handle in "BC" and candidate.plan == 0:
             return None, None  # the first place of B's and C's constructions is within reach
         reason = (
             "plan: grasp failed: too wide" if handle == "A" else "plan: unreachable: from none of 9 grasps"
         )
-        return None, build.Attempt(
-            index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason, physical=False
+        return None, Attempt.of(
+            construction, candidate.rank, candidate.plan, index, reason=reason, physical=False
         )
 
-    def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
-        built.append((tuple(construction.parts), plan_index))
-        return build.Attempt(
-            index,
-            tuple(construction.parts),
-            rank,
-            plan_index,
-            0.0,
-            {},
-            False,
-            "attach: timeout: no engagement",
+    def fake_attempt(env, spec, candidate, *, index, **_):
+        construction = candidate.construction
+        built.append((tuple(construction.parts), candidate.plan))
+        return Attempt.of(
+            construction, candidate.rank, candidate.plan, index, reason="attach: timeout: no engagement"
         )
 
-    monkeypatch.setattr(build, "_plan_attempt", fake_plan)
-    monkeypatch.setattr(build, "_attempt", fake_attempt)
+    monkeypatch.setattr(loop, "plan_attempt", fake_plan)
+    monkeypatch.setattr(loop, "run_attempt", fake_attempt)
     report = run_build(
         "hammer", BuildOptions(attachments="unknown", max_attempts=8, out_dir=tmp_path), env=parked_hammer
     )
@@ -255,6 +194,48 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     lines = [json.loads(line) for line in (tmp_path / "attempts.jsonl").read_text().splitlines()]
     assert [line["physical"] for line in lines].count(False) == len(report.planning)
     assert len(lines) == len(report.attempts) + len(report.planning)
+
+
+def _three_parts():
+    """A known-attachment construction B+C+D of a three-component tool: joints (0, 1) and (1, 2)."""
+    from toolmacgyver.planner import AttachmentPlan, Construction, JointFit
+
+    joints = tuple(
+        JointFit(jk, np.zeros(3), (np.zeros(3), np.zeros(3)), magnets)
+        for jk, magnets in [((0, 1), (0, 0)), ((1, 2), (1, 0))]
+    )
+    plan = AttachmentPlan((np.eye(4),) * 3, (0.0,) * 3, joints)
+    return Construction(
+        ("B", "C", "D"), (1, 2, 3), 0.0, 0.0, 0.0, 0.0, 1.0, (0, 0, 1, 0), make_plans=lambda: (plan,)
+    )
+
+
+def test_a_place_has_a_joint_place_per_joint_and_more_than_one_is_not_supported():
+    from toolmacgyver.build.attempt import check_buildable
+    from toolmacgyver.build.places import places
+    from toolmacgyver.errors import NotSupportedError
+
+    ((first, second),) = places(None, _three_parts(), "known")
+    assert (first.held.part, first.held.point, first.target.part, first.target.point) == ("B", 0, "C", 0)
+    assert (second.held.part, second.held.point, second.target.part, second.target.point) == ("C", 1, "D", 0)
+    check_buildable((first,))
+    with pytest.raises(NotSupportedError, match=r"B\+C\+D has 2 joints"):
+        check_buildable((first, second))
+
+
+def test_a_construction_of_three_parts_is_refused_before_the_arm_moves(parked_hammer, tmp_path, monkeypatch):
+    """m > 2: no primitive yet brings the assembly in the hand to a third part; the build says so before the
+    first plan resets the scene, and logs no attempt."""
+    import toolmacgyver.build.attempt as attempt
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.errors import NotSupportedError
+
+    resets = []
+    monkeypatch.setattr(loop, "rank_seen", lambda *args, **kwargs: [_three_parts()])
+    monkeypatch.setattr(attempt, "reset_scene", lambda *args: resets.append(args))
+    with pytest.raises(NotSupportedError, match="no primitive"):
+        run_build("hammer", BuildOptions(out_dir=tmp_path), env=parked_hammer)
+    assert resets == [] and (tmp_path / "attempts.jsonl").read_text() == ""
 
 
 @pytest.mark.slow
