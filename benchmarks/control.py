@@ -189,7 +189,7 @@ def _strike_figures(robot: str, seeds: list[int]) -> list[dict]:
                     "nail_mm": 1e3 * result.details.get("nail_depth", float("nan")),
                     "success": result.ok,
                     "wall_s": time.perf_counter() - t0,
-                    "reason": result.reason[:60],
+                    "reason": result.message[:60],
                 }
             )
             env.close()

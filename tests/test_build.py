@@ -17,6 +17,7 @@ from toolmacgyver.build import (
     reference_components,
     run_build,
 )
+from toolmacgyver.control import Status
 from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import load_scenario
 
@@ -186,8 +187,19 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
 
     def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
         handle = construction.parts[0]
-        reason = "pick: grasp failed: too wide" if handle == "B" else "attach: timeout: no magnets engaged"
-        return build.Attempt(index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason)
+        status, stage = (Status.GRASP_FAILED, "pick") if handle == "B" else (Status.TIMEOUT, "attach")
+        return build.Attempt(
+            index,
+            tuple(construction.parts),
+            rank,
+            plan_index,
+            0.0,
+            {},
+            False,
+            "-",
+            status=status,
+            stage=stage,
+        )
 
     monkeypatch.setattr(build, "_attempt", fake_attempt)
     monkeypatch.setattr(build, "_plan_attempt", lambda *args: (None, None))  # every place is buildable
@@ -220,11 +232,19 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
         handle = construction.parts[0]
         if handle in "BC" and plan_index == 0:
             return None, None  # the first place of B's and C's constructions is within reach
-        reason = (
-            "plan: grasp failed: too wide" if handle == "A" else "plan: unreachable: from none of 9 grasps"
-        )
+        status = Status.GRASP_FAILED if handle == "A" else Status.UNREACHABLE
         return None, build.Attempt(
-            index, tuple(construction.parts), rank, plan_index, 0.0, {}, False, reason, physical=False
+            index,
+            tuple(construction.parts),
+            rank,
+            plan_index,
+            0.0,
+            {},
+            False,
+            status.message("-"),
+            status=status,
+            stage="plan",
+            physical=False,
         )
 
     def fake_attempt(env, spec, options, construction, held, target, rank, plan_index, index, **_):
@@ -238,6 +258,8 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
             {},
             False,
             "attach: timeout: no engagement",
+            status=Status.TIMEOUT,
+            stage="attach",
         )
 
     monkeypatch.setattr(build, "_plan_attempt", fake_plan)
@@ -249,11 +271,12 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     # the places that were planned out, so every construction is looked at
     assert len(report.attempts) == 6 == len(built)
     assert sorted(built) == sorted((c, 0) for c in {c for c, _ in built}) and len({c for c, _ in built}) == 6
-    assert report.planning and all(not p.physical and p.reason.startswith("plan: ") for p in report.planning)
+    assert report.planning and all(not p.physical and p.stage == "plan" for p in report.planning)
     held_by_a = [p for p in report.planning if p.construction[0] == "A"]
     assert len({p.construction for p in held_by_a}) == len(held_by_a)  # one refusal per construction
     lines = [json.loads(line) for line in (tmp_path / "attempts.jsonl").read_text().splitlines()]
     assert [line["physical"] for line in lines].count(False) == len(report.planning)
+    assert {line["status"] for line in lines} == {"timeout", "grasp failed", "unreachable"}
     assert len(lines) == len(report.attempts) + len(report.planning)
 
 
@@ -276,13 +299,16 @@ def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
         "attempt 1: attach",
     ]
     assert all(seconds >= 0 for _, seconds, _ in stages)
-    assert stages[-1][2] == ("ok" if report.success else report.attempts[0].reason.split(": ", 1)[1])
+    first = report.attempts[0]
+    assert report.success or stages[-1][0] == f"attempt 1: {first.stage}"
+    assert first.reason == ("ok" if report.success else f"{first.stage}: {stages[-1][2]}")
     lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
     assert len(lines) == 1
     record = json.loads(lines[0])
     assert record["construction"] == list(report.ranking[0].parts)
     assert record["stages"] and record["stages"][0]["stage"] == "pick"  # the arm starts with the grasp part
     assert isinstance(record["success"], bool) and record["reason"]
+    assert record["status"] == first.status.value and all("status" in s for s in record["stages"])
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["attempts"][0]["construction"] == record["construction"]
     assert summary["configurations"] == report.ranking.n_configurations
@@ -353,7 +379,8 @@ def test_the_hammer_reproduces_the_paper(tmp_path, robot):
     assert tried == [(("B", "C"), False), (("B", "D"), True)], [
         (a.construction, a.reason) for a in report.attempts
     ]
-    assert report.attempts[0].reason.startswith("strike: broke"), report.attempts[0].reason
+    first = report.attempts[0]
+    assert (first.stage, first.status) == ("strike", Status.BROKE), first.reason
     broke = [e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke"]
     assert broke and broke[0]["load"] > 10.0  # above the magnets' 10 N rating
     assert not any(e["kind"] == "broke" for e in report.attempts[1].events if e["source"] == "magnet")
@@ -368,7 +395,7 @@ def test_the_spatula_reproduces_the_paper(tmp_path, robot):
     assert constructions[0] == ("B", "D") and constructions[-1] == ("C", "D"), constructions
     assert report.success and report.constructions_tried == 2
     first = [a for a in report.attempts if a.construction == ("B", "D")]
-    assert any("like poles" in a.reason for a in first), [a.reason for a in first]
+    assert any(a.status is Status.REFUSED for a in first), [a.reason for a in first]
 
 
 @pytest.mark.slow

@@ -17,6 +17,7 @@ from toolmacgyver.control import (  # noqa: E402
     MinkSettings,
     MotionResult,
     Pose,
+    Status,
     frame_from_axes,
     load_controller_config,
     make_env,
@@ -279,14 +280,45 @@ def test_move_to_an_unreachable_pose_fails_without_moving(env):
     arm = Arm(env)
     before = arm.joints
     result = move_to(env, arm.site_pose.translated([2.0, 0.0, 0.0]), arm=arm)
-    assert not result.ok and result.reason.startswith("unreachable:") and result.steps == 0
+    assert result.status is Status.UNREACHABLE and not result.ok and result.steps == 0
+    assert result.message == f"unreachable: {result.reason}" and not result.reason.startswith("unreachable")
     assert np.allclose(arm.joints, before)
     json.dumps(result.to_dict())  # attempt logs take it as it is
 
 
 def test_motion_result_is_json_ready():
-    result = MotionResult(True, "ok", 3, 0.15, ({"source": "magnet", "kind": "engaged"},), {"q": np.zeros(2)})
-    assert json.loads(json.dumps(result.to_dict()))["details"]["q"] == [0.0, 0.0]
+    result = MotionResult(
+        Status.OK, "ok", 3, 0.15, ({"source": "magnet", "kind": "engaged"},), {"q": np.zeros(2)}
+    )
+    logged = json.loads(json.dumps(result.to_dict()))
+    assert logged["details"]["q"] == [0.0, 0.0]
+    assert logged["ok"] is True and logged["status"] == "ok" and logged["reason"] == "ok"
+
+
+@pytest.mark.parametrize("status", list(Status))
+def test_a_motion_result_is_ok_exactly_when_its_status_is_ok(status):
+    result = MotionResult(status, "the reason")
+    assert result.ok == (status is Status.OK)
+    assert result.to_dict()["status"] == status.value and Status(status.value) is status
+    assert result.message == ("ok" if result.ok else f"{status.value}: the reason")
+
+
+def test_a_failure_passed_on_keeps_its_status_and_says_where(env):
+    env.reset()
+    record = Arm(env).record()
+    blocked = MotionResult(Status.BLOCKED, "12.0 mm / 1.0 deg from the goal")
+    passed = record.failure_of(blocked, "during lift", heading_deg=30.0)
+    assert passed.status is Status.BLOCKED
+    assert passed.reason == "12.0 mm / 1.0 deg from the goal (during lift)"
+    assert passed.details == {"heading_deg": 30.0} and passed.steps == 0
+    with pytest.raises(InputError, match="needs a failed result"):
+        record.failure_of(MotionResult(Status.OK), "during lift")
+
+
+@pytest.mark.parametrize("status", [True, False, "ok", "blocked", 0])
+def test_a_motion_result_needs_a_status_not_a_bool_or_a_word(status):
+    with pytest.raises(InputError, match=r"must be a toolmacgyver\.control\.Status"):
+        MotionResult(status, "ok")
 
 
 # -- grasps ------------------------------------------------------------------------------------------------
@@ -303,9 +335,7 @@ def test_grasp_closes_across_the_narrowest_extent(env):
     assert handle.approach.position[2] > handle.pose.position[2] + 0.05
     board = plan_grasp(env, "A")  # 8 x 10 cm: wider than the open gripper
     assert (
-        not board.ok
-        and board.reason.startswith("grasp failed")
-        and board.width == pytest.approx(0.08, abs=1e-3)
+        not board.ok and board.status is Status.GRASP_FAILED and board.width == pytest.approx(0.08, abs=1e-3)
     )
     with pytest.raises(InputError, match="unknown part 'Z'"):
         plan_grasp(env, "Z")

@@ -8,7 +8,7 @@ import toolmacgyver  # noqa: F401  (registers the environments)
 from toolmacgyver.errors import InputError
 
 control = pytest.importorskip("toolmacgyver.control")
-from toolmacgyver.control import Arm, attach, make_env, pick, scoop, slide_and_lift, strike  # noqa: E402
+from toolmacgyver.control import Arm, Status, attach, make_env, pick, scoop, slide_and_lift, strike  # noqa: E402
 
 #: A pick lifts the part at least this high [m] (it is asked for 8 cm).
 PICK_RISE = 0.05
@@ -59,7 +59,7 @@ def test_pick_lifts_the_part_with_the_grasp_assist_engaged(robot):
 def test_pick_failures_are_results_and_bad_arguments_are_errors(hammer):
     hammer.reset()
     wide = pick(hammer, "A")  # 8 cm across its narrowest side: the gripper opens 7.9 cm
-    assert not wide.ok and wide.reason.startswith("grasp failed") and wide.steps == 0
+    assert wide.status is Status.GRASP_FAILED and not wide.ok and wide.steps == 0
     with pytest.raises(InputError, match="unknown part 'Z'"):
         pick(hammer, "Z")
 
@@ -78,7 +78,7 @@ def test_attach_validation(hammer):
     hammer.reset()
     point, axis = _magnet(hammer, "C", 0)
     not_held = attach(hammer, "B", 0, "C", point, axis)
-    assert not not_held.ok and not_held.reason.startswith("grasp failed") and not_held.steps == 0
+    assert not_held.status is Status.GRASP_FAILED and not not_held.ok and not_held.steps == 0
     with pytest.raises(InputError, match="unknown part 'Z'"):
         attach(hammer, "Z", 0, "C", point, axis)
     with pytest.raises(InputError, match="both 'B'"):
@@ -96,7 +96,7 @@ def test_like_poles_are_refused_in_the_spatula():
     try:
         env.reset()
         _, result = _build(env, "B", 0, "D", 1)  # both north
-        assert not result.ok and result.reason.startswith("refused"), result.reason
+        assert result.status is Status.REFUSED, result.message
         assert any(e["kind"] == "refused" for e in result.events)
         assert not env.magnets.engaged_mask().any()
     finally:
@@ -119,7 +119,7 @@ def test_strike_breaks_the_plain_head_and_the_braced_head_drives_the_nail(robot)
             outcomes[head + "_intact"] = env.tool_intact()
         plain, braced = outcomes["C"], outcomes["D"]
         # The plain head comes off (while the swing turns it over, or on the blow); the braced head holds.
-        assert not plain.ok and plain.reason.startswith("broke:"), plain.reason
+        assert plain.status is Status.BROKE, plain.message
         assert not any(e["kind"] == "broke" for e in braced.events), braced.reason
         assert braced.details["nail_depth"] >= env.fixture.spec.success_depth
         strength = min(m.strength for p in ("B", "D") for m in env.scenario.part(p).magnets)
@@ -215,9 +215,8 @@ def test_the_handle_is_taken_where_the_attachment_can_be_reached():
         assert plan.ok, plan.reason
         assert all(_attach_plan_from(env, arm, "C", pose, target) is not None for pose, _ in plan.options)
         np.testing.assert_array_equal(env.sim.data._data.qpos, qpos)  # planning only
-        assert plan_pick_for_attach(
-            env, "C", 0, target[0] + [2.0, 0, 0], target[1], arm=arm
-        ).reason.startswith("unreachable: from none of")
+        far = plan_pick_for_attach(env, "C", 0, target[0] + [2.0, 0, 0], target[1], arm=arm)
+        assert far.status is Status.UNREACHABLE and far.reason.startswith("from none of"), far.message
     finally:
         env.close()
 
@@ -227,7 +226,9 @@ def test_a_part_that_cannot_be_held_is_a_planning_result(hammer):
 
     hammer.reset()
     plan = plan_pick_for_attach(hammer, "A", 0, *_magnet(hammer, "D", 0))
-    assert not plan.ok and plan.reason.startswith("grasp failed: part A is 8.0 cm wide"), plan.reason
+    assert plan.status is Status.GRASP_FAILED and plan.reason.startswith("part A is 8.0 cm wide"), (
+        plan.message
+    )
 
 
 @pytest.mark.slow

@@ -91,19 +91,26 @@ def test_expand_gives_every_combination_once_with_distinct_keys():
 
 
 @pytest.mark.parametrize(
-    ("reason", "category"),
+    ("status", "category"),
     [
-        ("strike: broke: a magnet joint of the tool let go at 13.5 N", "broke"),
-        ("attach: refused: like poles of parts B and D repel", "refused"),
-        ("attach: unreachable: no grasp-preserving pose puts part B's attachment point", "unreachable"),
-        ("scoop: missed: 1 beans carried of 3", "missed"),
-        ("pick: grasp failed: part A slipped", "grasp failed"),
-        ("attach: timeout: no magnets of B and D engaged", "timeout"),
-        ("something new", "other"),
+        ("BROKE", "broke"),
+        ("REFUSED", "refused"),
+        ("UNREACHABLE", "unreachable"),
+        ("MISSED", "missed"),
+        ("GRASP_FAILED", "grasp failed"),
+        ("TIMEOUT", "timeout"),
+        ("BLOCKED", "blocked"),
+        (None, "other"),
     ],
 )
-def test_failure_categories_come_from_the_reason(reason, category):
-    assert failure_category(reason) == category
+def test_failure_categories_come_from_the_status_not_the_reason(status, category):
+    """The category is the status's value, whatever the reason says (it is text for people)."""
+    from types import SimpleNamespace
+
+    from toolmacgyver.control import Status
+
+    attempt = SimpleNamespace(status=None if status is None else Status[status], reason="broke: misleading")
+    assert failure_category(attempt) == category
 
 
 def _attempt(construction, success, category="ok", ratio=None, rank=1):
@@ -482,6 +489,7 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
     """The blow's measurement window may miss the step a joint let go in; the break event has the load."""
     from types import SimpleNamespace
 
+    from toolmacgyver.control import Status
     from toolmacgyver.scenario import load_scenario
     from toolmacgyver.sweep.run import done_record
 
@@ -492,6 +500,8 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
         success=False,
         seconds={"total": 5.0},
         reason="strike: broke: a magnet joint of the tool let go at 10.2 N",
+        status=Status.BROKE,
+        stage="strike",
         peak_loads={"B0-D0": 7.5},
         events=[{"source": "magnet", "kind": "broke", "parts": ["B", "D"], "magnets": [0, 0], "load": 10.2}],
     )
@@ -502,5 +512,5 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
         SweepCase(**QUICK, seed=0), load_scenario("hammer"), report, folder=tmp_path, wall=1.0
     )
     (attempt,) = record["attempts"]
-    assert attempt["category"] == "broke"
+    assert attempt["category"] == "broke" and attempt["stage"] == "strike"
     assert attempt["peak_loads"]["B0-D0"] == {"load": 10.2, "rating": 10.0, "ratio": 1.02}

@@ -15,17 +15,21 @@ run keeps every finished attempt; ``summary.json`` follows at the end.
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .control.motions import Status
 
 AttachmentMode = Literal["known", "unknown"]
 #: The grip site waits here while the camera looks: above the robot's side of the table, out of view [m],
@@ -99,7 +103,12 @@ class Attempt:
 
     ``physical`` is False for a construction the planner found it could not build from where the parts lie
     (no grasp, or no grasp from which the attachment is within reach): nothing moved, and it does not count
-    against the attempt budget (``reason`` starts with ``"plan: "``).
+    against the attempt budget (``stage`` is ``"plan"``).
+
+    ``status`` is the :class:`toolmacgyver.control.Status` of the stage that failed (``OK`` on success, None
+    until the attempt ends) and ``stage`` its name (``"pick"``, ``"attach"``, the test's, ``"plan"``; ``""`` on
+    success): code branches on those. ``reason`` is for people: ``"<stage>: <status>: <why>"``
+    (``"pick: grasp failed: part A is 8.0 cm wide ..."``), or ``"ok"``.
     """
 
     index: int
@@ -110,6 +119,8 @@ class Attempt:
     attachment: dict[str, Any]
     success: bool
     reason: str
+    status: Status | None = None
+    stage: str = ""
     stages: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     peak_loads: dict[str, float] = field(default_factory=dict)
@@ -176,13 +187,21 @@ class BuildReport:
                         "rank": a.rank,
                         "plan": a.plan,
                         "success": a.success,
+                        "status": a.status,
+                        "stage": a.stage,
                         "reason": a.reason,
                         "seconds": a.seconds,
                     }
                     for a in self.attempts
                 ],
                 "planning_failures": [
-                    {"construction": list(p.construction), "rank": p.rank, "plan": p.plan, "reason": p.reason}
+                    {
+                        "construction": list(p.construction),
+                        "rank": p.rank,
+                        "plan": p.plan,
+                        "status": p.status,
+                        "reason": p.reason,
+                    }
                     for p in self.planning
                 ],
                 "constructions_tried": self.constructions_tried,
@@ -236,6 +255,7 @@ def run_build(
     env : ToolConstructionEnv, optional
         An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
     """
+    from .control.motions import Status
     from .scenario import Scenario, load_scenario
 
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -313,7 +333,7 @@ def run_build(
                         log.flush()
                         if on_planning is not None:
                             on_planning(refusal)
-                        if refusal.reason.startswith("plan: grasp failed"):
+                        if refusal.status is Status.GRASP_FAILED:
                             break  # the part cannot be held: no place of this construction can be built
                         continue
                     if on_attempt_start is not None:
@@ -336,7 +356,7 @@ def run_build(
                     attempts.append(attempt)
                     if on_attempt is not None:
                         on_attempt(attempt)
-                    if attempt.success or attempt.reason.startswith("pick:"):
+                    if attempt.success or attempt.stage == "pick":
                         break  # a pick does not depend on the place: the other places would fail the same way
                 if attempts and attempts[-1].success:
                     break
@@ -492,7 +512,7 @@ def _attempt(
     from its magnet by its own weight loads an 8 N joint with about 9 N, so releasing and regrasping would
     break every tool before the test.
     """
-    from .control import Arm, attach, pick, skills
+    from .control import Arm, Status, attach, pick, skills
 
     started = time.perf_counter()
     handle, head = construction.parts[0], construction.parts[1]
@@ -509,13 +529,14 @@ def _attempt(
         nonlocal last
         now = time.perf_counter()
         if on_stage is not None:
-            on_stage(f"attempt {index + 1}: {name}", now - last, result.reason if not result.ok else "ok")
+            on_stage(f"attempt {index + 1}: {name}", now - last, result.message)
         last = now
         details = dict(result.details)
         attempt.stages.append(
             {
                 "stage": name,
                 "ok": result.ok,
+                "status": result.status.value,
                 "reason": result.reason,
                 "steps": result.steps,
                 "sim_time": round(result.sim_time, 3),
@@ -527,7 +548,7 @@ def _attempt(
         for pair, load in details.get("peak_loads", {}).items():
             attempt.peak_loads[str(pair)] = max(attempt.peak_loads.get(str(pair), 0.0), float(load))
         if not result.ok:
-            attempt.reason = f"{name}: {result.reason}"
+            attempt.status, attempt.stage, attempt.reason = result.status, name, f"{name}: {result.message}"
         return result.ok
 
     clock = last = time.perf_counter()
@@ -541,7 +562,7 @@ def _attempt(
         attempt.success = stage(spec.task, skills.TESTS[spec.task](env, handle, arm=arm))
         attempt.seconds["test"] = round(time.perf_counter() - clock, 3)
         if attempt.success:
-            attempt.reason = "ok"
+            attempt.status, attempt.reason = Status.OK, "ok"
     attempt.seconds["total"] = round(time.perf_counter() - started, 3)
     return attempt
 
@@ -581,7 +602,9 @@ def _plan_attempt(
             **held.describe(),
             **target.describe(),
         },
-        reason=f"plan: {grasp.reason}",
+        reason=f"plan: {grasp.message}",
+        status=grasp.status,
+        stage="plan",
         seconds={"plan": round(time.perf_counter() - started, 3)},
         physical=False,
     )
@@ -819,4 +842,6 @@ def _jsonable(value: Any) -> Any:
         return _json_float(value)
     if isinstance(value, Path):
         return str(value)
+    if isinstance(value, enum.Enum):  # a Status
+        return value.value
     return value

@@ -6,7 +6,7 @@ Importing this package registers the ``MINK_ARM_IK`` composite controller with r
     from toolmacgyver.control import make_env, pick, attach, strike
     env = make_env("ToolConstructionHammer", "Panda", seed=0)   # robosuite.make with MINK_ARM_IK
     env.reset()
-    pick(env, "B")                                               # -> MotionResult(ok, reason, ...)
+    pick(env, "B")                                               # -> MotionResult(status, reason, ...)
 
 Every motion returns a :class:`MotionResult`; physical failures (unreachable, refused, broke ...) are
 ``ok=False`` with a reason, never exceptions.
@@ -32,6 +32,7 @@ from .ik import IKResult as IKResult
 from .lifting import slide_and_lift as slide_and_lift
 from .motions import Arm as Arm
 from .motions import MotionResult as MotionResult
+from .motions import Status as Status
 from .motions import close_gripper as close_gripper
 from .motions import make_env as make_env
 from .motions import move_to as move_to
@@ -61,6 +62,7 @@ __all__ = [
     "MinkSettings",
     "MotionResult",
     "Pose",
+    "Status",
     "attach",
     "close_gripper",
     "controller_config_path",

@@ -18,11 +18,23 @@ def _arm(env, arm: Arm | None) -> Arm:
 
 
 def _stage(record, name: str, result: MotionResult, stages: list) -> MotionResult | None:
-    """Append a stage; on failure, the primitive's failed result (the stage's reason, prefixed)."""
-    stages.append({"stage": name, "ok": result.ok, "reason": result.reason, "steps": result.steps})
+    """Append a stage; on failure, the primitive's failed result (the stage's status, its reason followed by
+    ``(during <name>)``)."""
+    stages.append(_stage_entry(name, result))
     if result.ok:
         return None
-    return record.result(False, f"{result.reason} (during {name})", stages=stages, **dict(result.details))
+    return record.failure_of(result, f"during {name}", stages=stages, **dict(result.details))
+
+
+def _stage_entry(name: str, result: MotionResult) -> dict:
+    """A stage of a primitive as its ``details["stages"]`` list holds it."""
+    return {
+        "stage": name,
+        "ok": result.ok,
+        "status": result.status.value,
+        "reason": result.reason,
+        "steps": result.steps,
+    }
 
 
 def _unit(vector: ArrayLike, what: str) -> np.ndarray:

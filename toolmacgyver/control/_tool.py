@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .grasping import part_world_mesh
-from .motions import CLOSE, Arm, MotionResult, move_to
+from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .primitives import tool_parts
 
 #: Every test first lifts the tool straight up until the grip is this high [m] above the table top (at least
@@ -20,9 +20,9 @@ LIFT_CLEAR_SPEED = 0.15
 def holding_tool(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
     """A failed result when the hand does not hold ``handle_part`` or nothing is joined to it, else None."""
     if arm.held != handle_part:
-        return record.result(False, f"grasp failed: the hand holds {arm.held}, not the handle {handle_part}")
+        return record.result(Status.GRASP_FAILED, f"the hand holds {arm.held}, not the handle {handle_part}")
     if len(tool_parts(env, handle_part)) < 2:
-        return record.result(False, f"broke: nothing is joined to the handle {handle_part}")
+        return record.result(Status.BROKE, f"nothing is joined to the handle {handle_part}")
     return None
 
 
@@ -55,8 +55,8 @@ def take_up(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
     if failed:
         return failed
     cleared = lift_clear(env, arm)
-    if not cleared.ok and not cleared.reason.startswith("blocked"):
-        return record.result(False, f"{cleared.reason} (lifting the tool off the table)")
+    if not cleared.ok and cleared.status is not Status.BLOCKED:
+        return record.failure_of(cleared, "lifting the tool off the table")
     return None
 
 

@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 from ..errors import InputError
 from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _unit
 from .grasping import GraspPlan, part_world_mesh, plan_grasp
-from .motions import CLOSE, Arm, MotionResult, move_to
+from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .pose import Pose
 
 #: The held magnet starts its final approach this far [m] out along the target's axis.
@@ -91,8 +91,8 @@ def attach(
     -------
     MotionResult
         ``ok`` when a magnet pair between the two parts engaged (``details["pair"]``, ``details["magnets"]``);
-        otherwise ``"refused: like poles ..."``, ``"timeout: ..."``, ``"unreachable: ..."`` or
-        ``"grasp failed: ..."`` (the part is not in the hand). With the table in the way, the held point is
+        otherwise status ``REFUSED`` (like poles), ``TIMEOUT``, ``UNREACHABLE``, ``BROKE`` (the joint let go
+        while seating) or ``GRASP_FAILED`` (the part is not in the hand). With the table in the way, the held point is
         raised until the part clears the table (``details["raised"]`` [m]); capture works within the magnets'
         capture distance.
     """
@@ -106,9 +106,9 @@ def attach(
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
     goal_point, goal_axis = _point(target_point, "target_point"), _unit(target_axis, "target_axis")
     if arm.held != held_part:
-        return record.result(False, f"grasp failed: part {held_part} is not in the hand (holding {arm.held})")
+        return record.result(Status.GRASP_FAILED, f"part {held_part} is not in the hand (holding {arm.held})")
     if _engaged_between(env, held_part, target_part):
-        return record.result(True, "ok", already=True, **_engagement_details(env, held_part, target_part))
+        return record.result(Status.OK, already=True, **_engagement_details(env, held_part, target_part))
 
     world_from_site, world_from_part = arm.site_pose, _part_pose(env, held_part)
     site_from_part = world_from_site.inverse().compose(world_from_part)
@@ -117,8 +117,8 @@ def attach(
     )
     if plan is None:
         return record.result(
-            False,
-            f"unreachable: no grasp-preserving pose puts part {held_part}'s attachment "
+            Status.UNREACHABLE,
+            f"no grasp-preserving pose puts part {held_part}'s attachment "
             f"point {standoff * 100:.0f} cm off the target on part {target_part}",
         )
     part_at_standoff, raised = plan
@@ -165,39 +165,38 @@ def attach(
         if engaged_at is not None and (fraction >= standoff / travel or k - engaged_at > steps):
             for _ in range(SEAT_STEPS):  # let the weld settle before anyone moves
                 arm.step(arm.commanded_pose, CLOSE)
-            stages.append({"stage": "approach", "ok": True, "reason": "ok", "steps": k + 1})
+            stages.append({"stage": "approach", "ok": True, "status": "ok", "reason": "ok", "steps": k + 1})
             if not _engaged_between(env, held_part, target_part):
                 return record.result(
-                    False,
-                    f"broke: the joint of {held_part} and {target_part} let go while seating",
+                    Status.BROKE,
+                    f"the joint of {held_part} and {target_part} let go while seating",
                     stages=stages,
                     raised=raised,
                 )
             return record.result(
-                True, stages=stages, raised=raised, **_engagement_details(env, held_part, target_part)
+                Status.OK, stages=stages, raised=raised, **_engagement_details(env, held_part, target_part)
             )
         if outcome == "refused":
             back = arm.commanded_pose.translated(standoff * goal_axis)
             move_to(env, back, gripper=CLOSE, arm=arm)
             return record.result(
-                False,
-                f"refused: like poles of parts {held_part} and {target_part} repel",
+                Status.REFUSED,
+                f"like poles of parts {held_part} and {target_part} repel",
                 stages=stages,
                 raised=raised,
             )
         if arm.held != held_part:
             return record.result(
-                False,
-                f"grasp failed: part {held_part} slipped out of the hand during the approach",
+                Status.GRASP_FAILED,
+                f"part {held_part} slipped out of the hand during the approach",
                 stages=stages,
             )
     gap = _closest_magnets(env, held_part, target_part)
     back = arm.commanded_pose.translated(standoff * goal_axis)
     move_to(env, back, gripper=CLOSE, arm=arm)
     return record.result(
-        False,
-        f"timeout: no magnets of {held_part} and {target_part} engaged; closest pair "
-        f"{gap * 100:.1f} cm apart",
+        Status.TIMEOUT,
+        f"no magnets of {held_part} and {target_part} engaged; closest pair {gap * 100:.1f} cm apart",
         stages=stages,
         raised=raised,
         closest_magnets=gap,
@@ -250,8 +249,8 @@ def plan_pick_for_attach(
     Returns
     -------
     GraspPlan
-        ``ok`` with the feasible options; else ``ok=False`` with the grasp planner's reason (the part cannot
-        be held) or ``"unreachable: ..."`` (it can, but from no grasp is the attachment within reach).
+        ``ok`` with the feasible options; else the grasp planner's failure (``GRASP_FAILED``: the part cannot
+        be held) or ``UNREACHABLE`` (it can, but from no grasp is the attachment within reach).
     """
     arm = _arm(env, arm)
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
@@ -282,11 +281,13 @@ def plan_pick_for_attach(
             ):
                 feasible.append((pose, approach))
         if feasible:
-            return GraspPlan(held_part, True, "ok", tuple(feasible), width=first.width, height=first.height)
+            return GraspPlan(
+                held_part, Status.OK, "ok", tuple(feasible), width=first.width, height=first.height
+            )
     return GraspPlan(
         held_part,
-        False,
-        f"unreachable: from none of {len(seen)} grasps of part {held_part} can the arm bring its attachment "
+        Status.UNREACHABLE,
+        f"from none of {len(seen)} grasps of part {held_part} can the arm bring its attachment "
         f"point {standoff * 100:.0f} cm off the target",
         width=first.width,
         height=first.height,

@@ -16,6 +16,7 @@ import trimesh
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from .motions import Status
 from .pose import Pose, frame_from_axes
 
 #: Room left on each side of a part between it and the open fingers [m].
@@ -103,15 +104,32 @@ def _corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarra
 class GraspPlan:
     """Top-down grasps of ``part``, best first: ``options`` are (grip-site pose, approach pose) pairs that
     close the fingers across the part's narrowest horizontal extent, tilted about the closing axis by the
-    angles of :data:`TILTS_DEG`. ``width`` [m] is the part between the fingers. ``ok`` is False (with a
-    ``reason``) when the part cannot be grasped at all."""
+    angles of :data:`TILTS_DEG`. ``width`` [m] is the part between the fingers. ``status`` is
+    :attr:`Status.GRASP_FAILED` (with a ``reason`` in plain words) when the part cannot be grasped at all,
+    :attr:`Status.UNREACHABLE` when no grasp serves the purpose it was planned for."""
 
     part: str
-    ok: bool
+    status: Status
     reason: str
     options: tuple[tuple[Pose, Pose], ...] = ()
     width: float = 0.0
     height: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, Status):
+            raise InputError(
+                f"a GraspPlan's status must be a toolmacgyver.control.Status, got {self.status!r}"
+            )
+
+    @property
+    def ok(self) -> bool:
+        """Whether there are grasps (``status is Status.OK``)."""
+        return self.status is Status.OK
+
+    @property
+    def message(self) -> str:
+        """``"<status>: <reason>"`` (``"ok"`` when ok), for printing."""
+        return self.status.message(self.reason)
 
     @property
     def pose(self) -> Pose | None:
@@ -177,16 +195,16 @@ def plan_grasp(
     if width + 2 * FINGER_CLEARANCE > geometry.open_width:
         return GraspPlan(
             part_id,
-            False,
-            f"grasp failed: part {part_id} is {width * 100:.1f} cm wide across its narrowest "
+            Status.GRASP_FAILED,
+            f"part {part_id} is {width * 100:.1f} cm wide across its narrowest "
             f"horizontal extent; the gripper opens {geometry.open_width * 100:.1f} cm",
             width=width,
         )
     if width < geometry.closed_width:
         return GraspPlan(
             part_id,
-            False,
-            f"grasp failed: part {part_id} is {width * 100:.1f} cm thin; the "
+            Status.GRASP_FAILED,
+            f"part {part_id} is {width * 100:.1f} cm thin; the "
             f"fingers close to {geometry.closed_width * 100:.1f} cm",
             width=width,
         )
@@ -205,7 +223,7 @@ def plan_grasp(
             options.append((pose, pose.translated(-back * approach_axis)))
     if current is not None:  # of equal tilts, the finger orientation closer to the present one first
         options.sort(key=lambda o: (round(approach_tilt(o[0]), 3), current.distance(o[0])[1]))
-    return GraspPlan(part_id, True, "ok", options=tuple(options), width=width, height=top - bottom)
+    return GraspPlan(part_id, Status.OK, "ok", options=tuple(options), width=width, height=top - bottom)
 
 
 def approach_tilt(pose: Pose) -> float:

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from ._common import _part_pose
 from ._tool import PeakLoads, intact, take_up
 from .grasping import part_world_mesh
-from .motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, move_to, waypoints
+from .motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, Status, move_to, waypoints
 from .pose import Pose, wxyz_from_rotation
 from .primitives import tool_parts
 
@@ -173,9 +173,8 @@ def strike(
                 break
     if plan is None:
         return record.result(
-            False,
-            "unreachable: no heading of the handle puts the hammer's face over the nail with a swing the arm "
-            "can follow",
+            Status.UNREACHABLE,
+            "no heading of the handle puts the hammer's face over the nail with a swing the arm can follow",
         )
     heading_deg, (above, ready, bottom), _ = plan
     turn = Pose(site.position, above.quat_wxyz)  # turn the tool over where it is, clear of the table
@@ -185,8 +184,8 @@ def strike(
             swing = _Swing.plan(arm, above, bottom, start=arm.controller.goal_joints)
             if swing is None:
                 return record.result(
-                    False,
-                    "unreachable: no swing the arm can follow from above the nail",
+                    Status.UNREACHABLE,
+                    "no swing the arm can follow from above the nail",
                     heading_deg=heading_deg,
                 )
         moved = move_to(
@@ -201,10 +200,10 @@ def strike(
             paced=True,
         )
         if not moved.ok:
-            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
     heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
     if not heads:
-        return record.result(False, "broke: the head came off before the blow", heading_deg=heading_deg)
+        return record.result(Status.BROKE, "the head came off before the blow", heading_deg=heading_deg)
     depth_before = env.fixture.measure(data)["nail_depth"]
     peaks = PeakLoads(env)
     controller = arm.controller
@@ -247,23 +246,23 @@ def strike(
         "lifted": lifted.ok,
     }
     if success:
-        return record.result(True, **details)
+        return record.result(Status.OK, **details)
     broke = [e for e in record.events() if e["source"] == "magnet" and e["kind"] == "broke"]
     if broke:
         return record.result(
-            False, f"broke: a magnet joint of the tool let go at {broke[0]['load']:.1f} N", **details
+            Status.BROKE, f"a magnet joint of the tool let go at {broke[0]['load']:.1f} N", **details
         )
     if not env.tool_intact():
         earlier = next(e for e in env.magnets.events if e.kind == "broke")
         return record.result(
-            False,
-            f"broke: a magnet joint of the tool let go before the strike ({earlier.load:.1f} N at "
+            Status.BROKE,
+            f"a magnet joint of the tool let go before the strike ({earlier.load:.1f} N at "
             f"t={earlier.time:.2f} s)",
             **details,
         )
     return record.result(
-        False,
-        f"missed: the nail went in {measured['nail_depth'] * 1e3:.1f} mm of "
+        Status.MISSED,
+        f"the nail went in {measured['nail_depth'] * 1e3:.1f} mm of "
         f"{env.fixture.spec.success_depth * 1e3:.0f}",
         **details,
     )

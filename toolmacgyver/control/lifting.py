@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from ._common import _part_pose
 from ._tool import PeakLoads, head_geometry, intact, take_up
-from .motions import CLOSE, Arm, MotionResult, move_to
+from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .pose import Pose, wxyz_from_rotation
 
 #: The blade meets the table nose-down at this angle [deg], starts this far [m] short of the lettuce's
@@ -101,7 +101,7 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
             break
     if plan is None:
         return record.result(
-            False, "unreachable: no heading puts the blade on the table before the lettuce, along its ribs"
+            Status.UNREACHABLE, "no heading puts the blade on the table before the lettuce, along its ribs"
         )
     heading_deg, (above, start_pose, end_pose, level) = plan
     peaks = PeakLoads(env)
@@ -112,8 +112,8 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     ):
         kwargs = {"speed": speed} if speed else {}
         moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
-        if not moved.ok and not moved.reason.startswith("blocked"):
-            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+        if not moved.ok and moved.status is not Status.BLOCKED:
+            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
     lifted = move_to(
         env, level, gripper=CLOSE, arm=arm, speed=LIFT_SPEED, tolerance=0.02, angle_tolerance=0.08
     )
@@ -129,12 +129,12 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
         "lifted": lifted.ok,
     }
     if env._check_success():
-        return record.result(True, **details)
+        return record.result(Status.OK, **details)
     if not intact(env, handle_part):
-        return record.result(False, "broke: the blade came off", **details)
+        return record.result(Status.BROKE, "the blade came off", **details)
     return record.result(
-        False,
-        f"missed: the lettuce is {measured['lettuce_height'] * 100:.1f} cm up"
+        Status.MISSED,
+        f"the lettuce is {measured['lettuce_height'] * 100:.1f} cm up"
         f"{' on the tool' if measured['lettuce_on_part'] else ', not on the tool'}",
         **details,
     )

@@ -1,8 +1,8 @@
 """Driving the arm of a tool-construction environment: waypoints, moves, the gripper, and their results.
 
 Every motion returns a :class:`MotionResult`; a physical failure (an unreachable pose, a blocked move, a grasp
-that did not take) is ``ok=False`` with a reason, never an exception. Exceptions are for programming errors:
-an environment without the ``MINK_ARM_IK`` controller, a malformed pose.
+that did not take) is a :class:`Status` other than ``OK`` with a reason, never an exception. Exceptions are for
+programming errors: an environment without the ``MINK_ARM_IK`` controller, a malformed pose.
 
 The environment must have been made with the ``MINK_ARM_IK`` controller (:func:`make_env` does it).
 """
@@ -10,6 +10,7 @@ The environment must have been made with the ``MINK_ARM_IK`` controller (:func:`
 from __future__ import annotations
 
 import dataclasses
+import enum
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,17 +55,45 @@ REACH_TOL = 0.004
 TURN_TOL = 0.03
 
 
+class Status(enum.Enum):
+    """What became of a motion: ``OK``, or the kind of failure. Callers branch on this, never on the reason.
+
+    A value is the word the logs use (``"grasp failed"``, with its space, as the sweep's failure counts and
+    earlier ``runs.jsonl`` files have it); ``Status(value)`` reads one back from a log.
+    """
+
+    OK = "ok"
+    #: The IK cannot put the hand there (or no heading, grasp or swing of a plan is within reach).
+    UNREACHABLE = "unreachable"
+    #: A move stopped short of its goal (a contact in the way), or a part stayed in the opened hand.
+    BLOCKED = "blocked"
+    #: The part cannot be held (too wide, too thin), did not come up with the fingers, or is not in the hand.
+    GRASP_FAILED = "grasp failed"
+    #: Like poles repelled.
+    REFUSED = "refused"
+    #: No magnets engaged within the approach's time.
+    TIMEOUT = "timeout"
+    #: A magnet joint let go.
+    BROKE = "broke"
+    #: The tool test ran with the tool whole and did not achieve the task (nail not in, too few beans ...).
+    MISSED = "missed"
+
+    def message(self, reason: str) -> str:
+        """``"<status>: <reason>"`` (``"ok"`` for OK): one line for people to read, never to parse."""
+        return "ok" if self is Status.OK else f"{self.value}: {reason}"
+
+
 @dataclass(frozen=True)
 class MotionResult:
     """What a motion or a primitive did.
 
     Parameters
     ----------
-    ok : bool
-        Whether it achieved what it was asked.
+    status : Status
+        ``Status.OK`` when it achieved what it was asked, else the kind of failure.
     reason : str
-        ``"ok"``, or why not, starting with a category: ``"unreachable: ..."``, ``"blocked: ..."``,
-        ``"grasp failed: ..."``, ``"refused: ..."``, ``"timeout: ..."``, ``"broke: ..."``.
+        ``"ok"``, or why not in plain words, without the status (``"IK left 36.9 mm / 1.1 deg (stalled)
+        (during carry)"``); :attr:`message` puts the two together.
     steps : int
         Environment (policy) steps taken.
     sim_time : float
@@ -76,17 +105,35 @@ class MotionResult:
         Measured figures particular to the motion (errors, loads, heights ...), JSON-friendly.
     """
 
-    ok: bool
-    reason: str
+    status: Status
+    reason: str = "ok"
     steps: int = 0
     sim_time: float = 0.0
     events: tuple = ()
     details: Mapping[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, Status):
+            raise InputError(
+                f"a MotionResult's status must be a toolmacgyver.control.Status "
+                f"({', '.join(s.name for s in Status)}), got {self.status!r}"
+            )
+
+    @property
+    def ok(self) -> bool:
+        """Whether it achieved what it was asked (``status is Status.OK``)."""
+        return self.status is Status.OK
+
+    @property
+    def message(self) -> str:
+        """``"<status>: <reason>"`` (``"ok"`` when ok), for printing."""
+        return self.status.message(self.reason)
+
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable dict (for attempt logs)."""
         return {
             "ok": self.ok,
+            "status": self.status.value,
             "reason": self.reason,
             "steps": self.steps,
             "sim_time": self.sim_time,
@@ -106,6 +153,8 @@ def _jsonable(value: Any) -> Any:
         return value.item()
     if isinstance(value, MotionResult):
         return value.to_dict()
+    if isinstance(value, Status):
+        return value.value
     return value
 
 
@@ -263,15 +312,25 @@ class Record:
         ]
         return tuple(sorted(magnet + grasp, key=lambda e: e["time"]))
 
-    def result(self, ok: bool, reason: str = "ok", **details) -> MotionResult:
+    def result(self, status: Status, reason: str = "ok", **details) -> MotionResult:
+        """The motion's result: ``status`` and ``reason`` (plain words, without the status), with the steps,
+        time and events since the record began and ``details`` (JSON-friendly measurements)."""
         return MotionResult(
-            ok=bool(ok),
+            status=status,
             reason=reason,
             steps=self.arm.steps_taken - self._steps,
             sim_time=float(self.arm.data.time) - self._time,
             events=self.events(),
             details=details,
         )
+
+    def failure_of(self, cause, context: str, **details) -> MotionResult:
+        """This motion failed because ``cause`` (a failed :class:`MotionResult` or grasp plan) did: the same
+        status, its reason followed by ``(context)`` (``"during lift"``); steps, time and events are this
+        record's."""
+        if cause.ok:
+            raise InputError(f"failure_of needs a failed result, got one with status {cause.status.name}")
+        return self.result(cause.status, f"{cause.reason} ({context})", **details)
 
 
 def _event_dict(event) -> dict:
@@ -395,9 +454,10 @@ def move_to(
 ) -> MotionResult:
     """Move the grip site to ``pose`` through interpolated waypoints (see :func:`waypoints`).
 
-    The goal is checked with the offline IK first: an unreachable one fails at once (``"unreachable: ..."``),
-    without moving. A move that ends farther than ``tolerance`` [m] / ``angle_tolerance`` [rad] from the goal
-    (stopped by a contact, say) fails with ``"blocked: ..."``. ``gripper`` keeps its last command by default.
+    The goal is checked with the offline IK first: an unreachable one fails at once
+    (:attr:`Status.UNREACHABLE`), without moving. A move that ends farther than ``tolerance`` [m] /
+    ``angle_tolerance`` [rad] from the goal (stopped by a contact, say) fails with :attr:`Status.BLOCKED`.
+    ``gripper`` keeps its last command by default.
     ``posture`` (n,) [rad], an IK solution at ``pose``, is the arm posture to arrive in (a joint-space path
     when the straight line would end in another one). ``paced`` slows the move where the joints' torque
     limits need it (see :func:`plan_path`).
@@ -409,8 +469,8 @@ def move_to(
     ik = arm.reach(pose)
     if not ik.converged:
         return record.result(
-            False,
-            f"unreachable: IK left {ik.position_error * 1e3:.1f} mm / {np.degrees(ik.orientation_error):.1f}"
+            Status.UNREACHABLE,
+            f"IK left {ik.position_error * 1e3:.1f} mm / {np.degrees(ik.orientation_error):.1f}"
             f" deg ({ik.message})",
             ik_position_error=ik.position_error,
             ik_orientation_error=ik.orientation_error,
@@ -439,11 +499,11 @@ def move_to(
     details = {"position_error": position_error, "orientation_error": angle, "path": mode}
     if position_error > tolerance or angle > angle_tolerance:
         return record.result(
-            False,
-            f"blocked: {position_error * 1e3:.1f} mm / {np.degrees(angle):.1f} deg from the goal",
+            Status.BLOCKED,
+            f"{position_error * 1e3:.1f} mm / {np.degrees(angle):.1f} deg from the goal",
             **details,
         )
-    return record.result(True, **details)
+    return record.result(Status.OK, **details)
 
 
 def _gripper(env, command: float, steps: int, arm: Arm | None) -> tuple[Arm, MotionResult]:
@@ -453,7 +513,7 @@ def _gripper(env, command: float, steps: int, arm: Arm | None) -> tuple[Arm, Mot
     for _ in range(steps):
         arm.step(hold, command)
     fingers = arm.data.qpos[arm.robot._ref_gripper_joint_pos_indexes[arm.controller.arm]]
-    return arm, record.result(True, finger_qpos=np.asarray(fingers).tolist(), held=arm.held)
+    return arm, record.result(Status.OK, finger_qpos=np.asarray(fingers).tolist(), held=arm.held)
 
 
 def open_gripper(env, *, steps: int = 8, arm: Arm | None = None) -> MotionResult:

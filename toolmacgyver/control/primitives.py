@@ -7,7 +7,8 @@ holds). Keep the handle in the hand from the pick through the test, and pick it 
 magnet (``pick(env, part, near=far_end(env, part, magnet_point))``) when the test needs a long lever.
 
 Each returns a :class:`toolmacgyver.control.MotionResult`; physical failures (unreachable, a grasp that did not
-take, magnets that refuse or never meet) are ``ok=False`` with a reason, never exceptions.
+take, magnets that refuse or never meet) are a failed :class:`toolmacgyver.control.Status` with a reason, never
+exceptions.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage
+from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _stage_entry
 from .attaching import attach
 from .grasping import GraspPlan, approach_tilt, part_world_mesh, plan_grasp
-from .motions import CLOSE, OPEN, Arm, MotionResult, close_gripper, move_to, open_gripper
+from .motions import CLOSE, OPEN, Arm, MotionResult, Status, close_gripper, move_to, open_gripper
 
 #: A pick has lifted the part when it rose at least this fraction of the commanded lift.
 LIFT_FRACTION = 0.8
@@ -51,10 +52,10 @@ def pick(
     if part_id not in env.parts:
         raise InputError(f"unknown part {part_id!r}; the scene has: {', '.join(env.parts)}")
     if arm.held is not None:
-        return record.result(False, f"grasp failed: already holding part {arm.held}")
+        return record.result(Status.GRASP_FAILED, f"already holding part {arm.held}")
     plan = grasp or plan_grasp(env, part_id, near=near, current=arm.site_pose)
     if not plan.ok:
-        return record.result(False, plan.reason, width=plan.width)
+        return record.result(plan.status, plan.reason, width=plan.width)
     reachable = next(
         (
             (pose, approach)
@@ -65,9 +66,8 @@ def pick(
     )
     if reachable is None:
         return record.result(
-            False,
-            f"unreachable: none of the {len(plan.options)} grasps of part {part_id} "
-            "is within the arm's reach",
+            Status.UNREACHABLE,
+            f"none of the {len(plan.options)} grasps of part {part_id} is within the arm's reach",
             width=plan.width,
         )
     pose, approach = reachable
@@ -81,29 +81,38 @@ def pick(
         if failed:
             return failed
     closed = close_gripper(env, arm=arm)
-    stages.append({"stage": "close", "ok": arm.held == part_id, "reason": "ok", "steps": closed.steps})
-    if arm.held != part_id:
+    grasped = arm.held == part_id
+    stages.append(
+        {
+            "stage": "close",
+            "ok": grasped,
+            "status": (Status.OK if grasped else Status.GRASP_FAILED).value,
+            "reason": "ok",
+            "steps": closed.steps,
+        }
+    )
+    if not grasped:
         return record.result(
-            False,
-            f"grasp failed: the fingers did not both touch part {part_id} (holding {arm.held})",
+            Status.GRASP_FAILED,
+            f"the fingers did not both touch part {part_id} (holding {arm.held})",
             stages=stages,
         )
     lifted = move_to(
         env, pose.translated([0, 0, lift]), gripper=CLOSE, arm=arm, settle_steps=LIFT_SETTLE_STEPS
     )
-    stages.append({"stage": "lift", "ok": lifted.ok, "reason": lifted.reason, "steps": lifted.steps})
-    if not lifted.ok and lifted.reason.startswith("unreachable"):
-        return record.result(False, f"{lifted.reason} (during lift)", stages=stages)
+    stages.append(_stage_entry("lift", lifted))
+    if lifted.status is Status.UNREACHABLE:
+        return record.failure_of(lifted, "during lift", stages=stages)
     rise = float(env.part_pose(part_id)[0][2] - start_z)
     if arm.held != part_id or rise < LIFT_FRACTION * lift:
         return record.result(
-            False,
-            f"grasp failed: part {part_id} rose {rise * 100:.1f} cm of {lift * 100:.0f}",
+            Status.GRASP_FAILED,
+            f"part {part_id} rose {rise * 100:.1f} cm of {lift * 100:.0f}",
             stages=stages,
             rise=rise,
         )
     return record.result(
-        True,
+        Status.OK,
         stages=stages,
         rise=rise,
         grasp_width=plan.width,
@@ -125,11 +134,11 @@ def release(env, *, retreat: float = 0.06, arm: Arm | None = None) -> MotionResu
     back = pose.translated(-retreat * pose.rotation[:, 2])
     moved = move_to(env, back, gripper=OPEN, arm=arm)
     if arm.held is not None:
-        return record.result(False, f"blocked: part {arm.held} still held after opening")
+        return record.result(Status.BLOCKED, f"part {arm.held} still held after opening")
     details = {"released": was_holding, "finger_qpos": opened.details.get("finger_qpos")}
     if not moved.ok:  # the part is out of the hand; a short retreat is not worth failing the release
-        details["retreat"] = moved.reason
-    return record.result(True, **details)
+        details["retreat"] = moved.message
+    return record.result(Status.OK, **details)
 
 
 def tool_parts(env, handle_part: str) -> list[str]:
@@ -177,8 +186,8 @@ def pick_tool(
     """Grasp the assembled tool by its handle ``inset`` [m] from the handle's free end, and lift it.
 
     When no grasp there is within reach, grasps farther in (by :data:`INSET_STEP` at a time, never closer
-    than :data:`HEAD_CLEARANCE` to the joined parts) are tried. Fails (``"broke: ..."``) when a magnet joint of
-    the tool lets go while it is lifted.
+    than :data:`HEAD_CLEARANCE` to the joined parts) are tried. Fails (:attr:`Status.BROKE`) when a magnet
+    joint of the tool lets go while it is lifted.
     """
     arm = _arm(env, arm)
     record = arm.record()
@@ -192,26 +201,26 @@ def pick_tool(
             env, handle_part, near=free_end(env, handle_part, inset=float(depth)), current=arm.site_pose
         )
         if not plan.ok:
-            return record.result(False, plan.reason, width=plan.width)
+            return record.result(plan.status, plan.reason, width=plan.width)
         if any(arm.reach(a).converged and arm.reach(p).converged for p, a in plan.options):
             picked = pick(env, handle_part, grasp=plan, lift=lift, arm=arm)
             break
     if picked is None:
         return record.result(
-            False, f"unreachable: no grasp of handle {handle_part} within reach", parts=parts
+            Status.UNREACHABLE, f"no grasp of handle {handle_part} within reach", parts=parts
         )
     if not picked.ok:
-        return record.result(False, picked.reason, **dict(picked.details))
+        return record.result(picked.status, picked.reason, **dict(picked.details))
     broke = [e for e in record.events() if e["source"] == "magnet" and e["kind"] == "broke"]
     if broke:
         return record.result(
-            False,
-            f"broke: the joint of parts {'+'.join(broke[0]['parts'])} let go at "
+            Status.BROKE,
+            f"the joint of parts {'+'.join(broke[0]['parts'])} let go at "
             f"{broke[0]['load']:.1f} N while lifting",
             parts=parts,
         )
     rises = {p: float(env.part_pose(p)[0][2] - starts[p]) for p in parts}
-    return record.result(True, parts=parts, rises=rises, inset=float(depth), **dict(picked.details))
+    return record.result(Status.OK, parts=parts, rises=rises, inset=float(depth), **dict(picked.details))
 
 
 def _handle_length(env, part_id: str) -> float:

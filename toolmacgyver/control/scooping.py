@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from ._common import _part_pose
 from ._tool import PeakLoads, head_geometry, holding_tool, intact
-from .motions import CLOSE, Arm, MotionResult, move_to
+from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .pose import Pose, wxyz_from_rotation
 
 #: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
@@ -114,7 +114,7 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
             plan = (heading_deg, poses)
             break
     if plan is None:
-        return record.result(False, "unreachable: no heading puts the spoon into the bowl")
+        return record.result(Status.UNREACHABLE, "no heading puts the spoon into the bowl")
     heading_deg, (above, dip, dragged, *levelling, lifted_pose) = plan
     peaks = PeakLoads(env)
     stages = (
@@ -127,8 +127,8 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     for name, pose, speed in stages:
         kwargs = {"speed": speed, "angular_speed": 0.8} if speed else {}
         moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
-        if not moved.ok and not moved.reason.startswith("blocked"):
-            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+        if not moved.ok and moved.status is not Status.BLOCKED:
+            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
     for _ in range(10):
         arm.step(arm.commanded_pose, CLOSE)
     loads = peaks.finish()
@@ -140,9 +140,9 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
         "heading_deg": heading_deg,
     }
     if env._check_success():
-        return record.result(True, **details)
+        return record.result(Status.OK, **details)
     if not intact(env, handle_part):
-        return record.result(False, "broke: the scoop came off", **details)
+        return record.result(Status.BROKE, "the scoop came off", **details)
     return record.result(
-        False, f"missed: {details['beans_carried']} beans carried of {spec.success_beans}", **details
+        Status.MISSED, f"{details['beans_carried']} beans carried of {spec.success_beans}", **details
     )

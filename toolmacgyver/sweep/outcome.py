@@ -1,7 +1,8 @@
 """Reading a finished build: why each attempt failed, and whether the build had the paper's outcome.
 
-An attempt's reason reads ``"<stage>: <category>: <details>"`` (``"strike: broke: a magnet joint of the tool
-let go at 13.5 N"``); the category is what a sweep counts. The paper's outcomes are those its section VI
+A failed attempt's category, what a sweep counts, is the value of its :class:`toolmacgyver.control.Status`
+(``"broke"``, ``"refused"``, ``"grasp failed"`` ...), and its stage the name of the stage it failed in
+(``"strike"``); the reason beside them is text for people. The paper's outcomes are those its section VI
 states for the three scenarios it ran.
 """
 
@@ -11,32 +12,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-#: The categories a motion's reason starts with (see :mod:`toolmacgyver.control.motions`), most specific
-#: first; ``"error"`` is a build that crashed or a worker that died, ``"other"`` anything unrecognised.
-CATEGORIES: tuple[str, ...] = (
-    "broke",
-    "refused",
-    "unreachable",
-    "grasp failed",
-    "blocked",
-    "timeout",
-    "missed",
-)
 
-
-def failure_category(reason: str) -> str:
-    """The category of a failed attempt's ``reason`` (``"broke"``, ``"refused"``, ...; ``"other"`` if none)."""
-    for part in str(reason).split(": "):
-        token = part.strip().lower()
-        if token in CATEGORIES:
-            return token
-    return "other"
-
-
-def failure_stage(reason: str) -> str:
-    """The stage an attempt failed in: the text before the first colon (``"pick"``, ``"attach"``, ...)."""
-    head, _, rest = str(reason).partition(": ")
-    return head.strip() if rest else ""
+def failure_category(attempt: Any) -> str:
+    """What a sweep counts for an attempt (a :class:`toolmacgyver.build.Attempt`): the value of its status
+    (``"broke"``, ``"refused"``, ``"grasp failed"`` ...; ``"ok"`` for a success), ``"other"`` for one that
+    ended without a status. A build that crashed or a worker that died is counted as ``"error"`` beside
+    them."""
+    status = getattr(attempt, "status", None)
+    return "other" if status is None else str(status.value)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .cases import SweepCase
-from .outcome import failure_category, failure_stage, paper_outcome
+from .outcome import failure_category, paper_outcome
 
 #: Lines of a crashed build's traceback kept in its error record.
 TRACEBACK_LINES = 12
@@ -104,8 +104,8 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
                 "rank": a.rank + 1,
                 "place": a.plan + 1,
                 "success": bool(a.success),
-                "category": "ok" if a.success else failure_category(a.reason),
-                "stage": "" if a.success else failure_stage(a.reason),
+                "category": "ok" if a.success else failure_category(a),
+                "stage": "" if a.success else a.stage,
                 "reason": a.reason,
                 "peak_loads": loads,
                 "seconds": a.seconds.get("total"),
@@ -116,7 +116,7 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
             "construction": "+".join(p.construction),
             "rank": p.rank + 1,
             "place": p.plan + 1,
-            "category": failure_category(p.reason),
+            "category": failure_category(p),
             "reason": p.reason,
         }
         for p in getattr(report, "planning", ())

@@ -61,6 +61,12 @@ def _short(value: Any) -> str:
     return str(value)
 
 
+def _stage_reason(stage: Mapping[str, Any]) -> str:
+    """A stage's ``"<status>: <reason>"`` (just the reason when it succeeded, or when logged without a status)."""
+    status, reason = stage.get("status"), stage.get("reason", "")
+    return reason if status in (None, "ok") else f"{status}: {reason}"
+
+
 def attempt_markdown(attempt) -> str:
     """The whole attempt as markdown: outcome, attachment, stages, events, peak loads and timings."""
     lines = [
@@ -84,7 +90,7 @@ def attempt_markdown(attempt) -> str:
         for stage in attempt.stages:
             lines.append(
                 f"| {stage.get('stage')} | {'yes' if stage.get('ok') else 'no'} | {stage.get('steps', '')} | "
-                f"{stage.get('sim_time', '')} | {stage.get('reason', '')} |"
+                f"{stage.get('sim_time', '')} | {_stage_reason(stage)} |"
             )
     if attempt.events:
         lines += ["", "## Events", ""] + [f"- {event_text(e)}" for e in attempt.events]
@@ -114,7 +120,7 @@ def log_attempt(stream: rr.RecordingStream, attempt) -> None:
         stream.log(
             "log/stages",
             rr.TextLog(
-                f"attempt {k} {stage.get('stage')}: {'ok' if stage.get('ok') else stage.get('reason', 'failed')} "
+                f"attempt {k} {stage.get('stage')}: {'ok' if stage.get('ok') else _stage_reason(stage) or 'failed'} "
                 f"({stage.get('steps', 0)} steps, {stage.get('sim_time', 0)} s)",
                 level=rr.TextLogLevel.INFO if stage.get("ok") else rr.TextLogLevel.WARN,
             ),
