@@ -211,9 +211,9 @@ def test_camera_input_errors(sphere_scene):
     with pytest.raises(InputError, match="width must be a positive"):
         camera_intrinsics(model, "fovy", 0, H)
     wrapper = types.SimpleNamespace(_model=model)
-    with pytest.raises(InputError, match=r"env\.sim\.model\._model"):
+    with pytest.raises(InputError, match=r"env\.mj_model"):
         camera_intrinsics(wrapper, "fovy", W, H)
-    with pytest.raises(InputError, match=r"env\.sim\.data\._data"):
+    with pytest.raises(InputError, match=r"env\.mj_data"):
         world_from_camera(model, types.SimpleNamespace(_data=data), "fovy")
     with pytest.raises(InputError, match="exceeds the model's offscreen buffer 320x240"):
         RgbdCamera(model, "fovy", width=640, height=480)

@@ -32,6 +32,19 @@ def test_robosuite_make_finds_the_environments_after_import():
         assert name in REGISTERED_ENVS
 
 
+def test_the_raw_model_and_data_come_through_the_boundary(hammer):
+    from toolmacgyver.sim.boundary import ToolEnv, mj_data, mj_model, wrapper_hint
+
+    assert isinstance(hammer.mj_model, mujoco.MjModel) and isinstance(hammer.mj_data, mujoco.MjData)
+    assert hammer.mj_model is mj_model(hammer.sim) and hammer.mj_data is mj_data(hammer.sim)
+    assert "env.mj_model" in wrapper_hint(hammer.sim.model, "model")
+    assert "env.mj_data" in wrapper_hint(hammer.sim.data, "data")
+    assert wrapper_hint(hammer.mj_model, "model") == wrapper_hint(hammer.mj_data, "data") == ""
+    members = [*ToolEnv.__annotations__, *vars(ToolEnv)]
+    members = [m for m in members if not m.startswith("__") and m not in ("_abc_impl", "_is_protocol")]
+    assert len(members) > 20 and not [m for m in members if not hasattr(hammer, m)]
+
+
 def test_geometry_and_planner_import_neither_robosuite_nor_rerun():
     import subprocess
     import sys

@@ -282,7 +282,7 @@ def test_vertex_normals_of_a_closed_mesh_are_unit_and_point_outwards():
 
 def test_scene_stream_rejects_a_robosuite_wrapper_and_bad_flush_sizes(tmp_path):
     stream = open_recording(tmp_path / "x.rrd")
-    with pytest.raises(InputError, match=r"env\.sim\.model\._model"):
+    with pytest.raises(InputError, match=r"env\.mj_model"):
         SceneStream(stream, SimpleNamespace(_model=None))
     with pytest.raises(InputError, match="flush_frames"):
         SceneStream(stream, mujoco.MjModel.from_xml_string(SCENE_XML), flush_frames=0)

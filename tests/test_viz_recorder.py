@@ -197,13 +197,12 @@ class _SceneEnv:
         self.hard_reset(xml)
 
     def hard_reset(self, xml=SCENE_XML):
-        model = mujoco.MjModel.from_xml_string(xml)
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
-        self.sim = SimpleNamespace(model=SimpleNamespace(_model=model), data=SimpleNamespace(_data=data))
+        self.mj_model = mujoco.MjModel.from_xml_string(xml)
+        self.mj_data = mujoco.MjData(self.mj_model)
+        mujoco.mj_forward(self.mj_model, self.mj_data)
 
     def step(self):
-        model, data = self.sim.model._model, self.sim.data._data
+        model, data = self.mj_model, self.mj_data
         for _ in range(SUBSTEPS):
             mujoco.mj_step(model, data)
         for callback in list(self.step_callbacks):

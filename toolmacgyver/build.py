@@ -465,7 +465,7 @@ def known_attachments(env) -> dict[str, list]:
     """
     from .planner import Attachment
 
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     attachments: dict[str, list] = {}
     for pid, part in env.parts.items():
         entries = []
@@ -637,8 +637,8 @@ class _AttachPoint:
         point (unknown attachments) as it is."""
         if not isinstance(self.point, int | np.integer):
             return self
-        data = env.sim.data._data
-        site = env.sim.model._model.site(env.parts[self.part].magnet_sites[int(self.point)]).id
+        data = env.mj_data
+        site = env.mj_model.site(env.parts[self.part].magnet_sites[int(self.point)]).id
         return _AttachPoint(
             self.part, data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy(), self.role
         )

@@ -194,7 +194,7 @@ def check_robot_scene(robot: str, frames: dict[str, np.ndarray]) -> Check:
         try:
             import robosuite
 
-            from . import sim  # noqa: F401  (applies the Sawyer fixes)
+            from .sim.boundary import mj_data, mj_model  # importing sim applies the Sawyer fixes
 
             env = robosuite.make(
                 "Lift",
@@ -221,7 +221,7 @@ def check_robot_scene(robot: str, frames: dict[str, np.ndarray]) -> Check:
                 env.step(action)
             moved = float(abs(env.sim.data.qpos[arm._ref_joint_pos_indexes][0] - q_start[0]))
             rgb, depth = _render(
-                env.sim.model._model, env.sim.data._data, camera="frontview", width=320, height=240
+                mj_model(env.sim), mj_data(env.sim), camera="frontview", width=320, height=240
             )
         finally:
             env.close()

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from .motions import Arm, MotionResult
 from .pose import Pose
 
@@ -13,7 +14,7 @@ from .pose import Pose
 SLOW_SPEED = 0.06
 
 
-def _arm(env, arm: Arm | None) -> Arm:
+def _arm(env: ToolEnv, arm: Arm | None) -> Arm:
     return arm if arm is not None else Arm(env)
 
 
@@ -51,7 +52,7 @@ def _point(value: ArrayLike, what: str) -> np.ndarray:
     return p
 
 
-def _part_pose(env, part_id: str) -> Pose:
+def _part_pose(env: ToolEnv, part_id: str) -> Pose:
     position, quat = env.part_pose(part_id)
     return Pose(position, quat)
 

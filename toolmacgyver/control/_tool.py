@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..sim.boundary import ToolEnv
 from .grasping import part_world_mesh
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .primitives import tool_parts
@@ -17,7 +18,7 @@ LIFT_CLEAR_MIN = 0.05
 LIFT_CLEAR_SPEED = 0.15
 
 
-def holding_tool(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
+def holding_tool(env: ToolEnv, arm: Arm, handle_part: str, record) -> MotionResult | None:
     """A failed result when the hand does not hold ``handle_part`` or nothing is joined to it, else None."""
     if arm.held != handle_part:
         return record.result(Status.GRASP_FAILED, f"the hand holds {arm.held}, not the handle {handle_part}")
@@ -26,7 +27,7 @@ def holding_tool(env, arm: Arm, handle_part: str, record) -> MotionResult | None
     return None
 
 
-def lift_clear(env, arm: Arm, height: float = LIFT_CLEAR_HEIGHT) -> MotionResult:
+def lift_clear(env: ToolEnv, arm: Arm, height: float = LIFT_CLEAR_HEIGHT) -> MotionResult:
     """Raise the just-built tool straight up, keeping its orientation, until the grip is ``height`` [m] above
     the table top.
 
@@ -48,7 +49,7 @@ def lift_clear(env, arm: Arm, height: float = LIFT_CLEAR_HEIGHT) -> MotionResult
     )
 
 
-def take_up(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
+def take_up(env: ToolEnv, arm: Arm, handle_part: str, record) -> MotionResult | None:
     """Every test's start: a failed result when the hand does not hold the tool (:func:`holding_tool`) or
     cannot lift it clear of the table (:func:`lift_clear`; a lift stopped short still counts), else None."""
     failed = holding_tool(env, arm, handle_part, record)
@@ -60,7 +61,7 @@ def take_up(env, arm: Arm, handle_part: str, record) -> MotionResult | None:
     return None
 
 
-def intact(env, handle_part: str) -> bool:
+def intact(env: ToolEnv, handle_part: str) -> bool:
     """No magnet joint broke since the reset and something is still joined to the handle."""
     return env.tool_intact() and len(tool_parts(env, handle_part)) > 1
 
@@ -69,7 +70,7 @@ class PeakLoads:
     """Peak pull-off load [N] of every engaged magnet pair over an interval (the pairs' running peak is
     restarted for the interval and restored to the overall maximum afterwards)."""
 
-    def __init__(self, env):
+    def __init__(self, env: ToolEnv):
         self.env = env
         self._events = len(env.magnets.events)
         self._saved = [pair.peak_load for pair in env.magnets.pairs]
@@ -89,7 +90,7 @@ class PeakLoads:
         return peaks
 
 
-def head_geometry(env, handle_part: str, grip: np.ndarray):
+def head_geometry(env: ToolEnv, handle_part: str, grip: np.ndarray):
     """The blade (the parts joined to the handle): its vertices (n, 3) in the world, the handle's direction
     (3,) from the grip towards the blade, and the blade's thinnest axis (3,) (its face normal)."""
     heads = [p for p in tool_parts(env, handle_part) if p != handle_part]

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _unit
 from .grasping import GraspPlan, part_world_mesh, plan_grasp
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
@@ -41,7 +42,7 @@ GRASP_STATIONS = (0.0, -0.35, 0.35, -0.7, 0.7)
 SAME_GRASP_TOL = 1e-3
 
 
-def held_attachment(env, part_id: str, point: int | ArrayLike, axis: ArrayLike | None = None):
+def held_attachment(env: ToolEnv, part_id: str, point: int | ArrayLike, axis: ArrayLike | None = None):
     """(point (3,), outward axis (3,)) in the frame of ``part_id``: magnet ``point`` (an index) or a given point."""
     spec = env.parts[part_id].spec
     if isinstance(point, int | np.integer):
@@ -55,7 +56,7 @@ def held_attachment(env, part_id: str, point: int | ArrayLike, axis: ArrayLike |
 
 
 def attach(
-    env,
+    env: ToolEnv,
     held_part: str,
     held_point: int | ArrayLike,
     target_part: str,
@@ -208,7 +209,7 @@ class _HeldPointServo:
     length sags in the hand (the grasp weld and the joint servos are stiff, not rigid), by millimetres,
     which is as much as the magnets' capture distance allows."""
 
-    def __init__(self, env, part_id: str, point_part: np.ndarray):
+    def __init__(self, env: ToolEnv, part_id: str, point_part: np.ndarray):
         self.env, self.part_id, self.point_part = env, part_id, point_part
         self.offset = np.zeros(3)
         self.error = np.inf
@@ -229,7 +230,7 @@ class _HeldPointServo:
 
 
 def plan_pick_for_attach(
-    env,
+    env: ToolEnv,
     held_part: str,
     held_point: int | ArrayLike,
     target_point: ArrayLike,
@@ -299,7 +300,7 @@ def _site_for(world_from_part: Pose, site_from_part: Pose) -> Pose:
 
 
 def _plan_attach_pose(
-    env, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
+    env: ToolEnv, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
 ):
     """A reachable pose of the held part with its attachment point ``standoff`` out along ``goal_axis``,
     its axis along ``-goal_axis``, twisted about it so the gripper stays as upright as it can; the part is
@@ -346,22 +347,22 @@ def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     return Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
 
 
-def _pairs_between(env, a: str, b: str):
+def _pairs_between(env: ToolEnv, a: str, b: str):
     return [(k, p) for k, p in enumerate(env.magnets.pairs) if {p.a.part, p.b.part} == {a, b}]
 
 
-def _engaged_between(env, a: str, b: str) -> bool:
+def _engaged_between(env: ToolEnv, a: str, b: str) -> bool:
     return any(p.state == "engaged" for _, p in _pairs_between(env, a, b))
 
 
-def _engagement_details(env, a: str, b: str) -> dict:
+def _engagement_details(env: ToolEnv, a: str, b: str) -> dict:
     for k, pair in _pairs_between(env, a, b):
         if pair.state == "engaged":
             return {"pair": k, "magnets": {pair.a.part: pair.a.index, pair.b.part: pair.b.index}}
     return {}
 
 
-def _approach_outcome(env, record, a: str, b: str) -> str | None:
+def _approach_outcome(env: ToolEnv, record, a: str, b: str) -> str | None:
     for event in record.events():
         if (
             event["source"] == "magnet"
@@ -372,11 +373,11 @@ def _approach_outcome(env, record, a: str, b: str) -> str | None:
     return None
 
 
-def _closest_magnets(env, a: str, b: str) -> float:
-    data = env.sim.data._data
+def _closest_magnets(env: ToolEnv, a: str, b: str) -> float:
+    data = env.mj_data
     best = np.inf
     for _, pair in _pairs_between(env, a, b):
-        pa = data.site_xpos[mujoco.mj_name2id(env.sim.model._model, mujoco.mjtObj.mjOBJ_SITE, pair.a.site)]
-        pb = data.site_xpos[mujoco.mj_name2id(env.sim.model._model, mujoco.mjtObj.mjOBJ_SITE, pair.b.site)]
+        pa = data.site_xpos[mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, pair.a.site)]
+        pb = data.site_xpos[mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, pair.b.site)]
         best = min(best, float(np.linalg.norm(pa - pb)))
     return best

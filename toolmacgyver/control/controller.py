@@ -30,6 +30,7 @@ from robosuite.controllers.composite.composite_controller import (
 
 from .._data import data_dir
 from ..errors import EnvironmentProblem, InputError
+from ..sim.boundary import mj_model
 from .ik import ArmIK, IKOptions, IKResult
 from .pose import Pose
 
@@ -124,7 +125,7 @@ class MinkArmIK(CompositeController):
         if part.impedance_mode != "fixed":
             raise InputError("MINK_ARM_IK needs the JOINT_POSITION controller's impedance_mode to be 'fixed'")
         self.settings = MinkSettings.from_config(self.composite_controller_specific_config)
-        model = self.sim.model._model
+        model = mj_model(self.sim)
         self.joints = [model.joint(int(j)).name for j in part.joint_index]
         gripper = self.grippers.get(f"{self.arm}_gripper")
         site = gripper.important_sites["grip_site"] if gripper is not None else part.ref_name

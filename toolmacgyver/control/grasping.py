@@ -16,6 +16,7 @@ import trimesh
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from .motions import Status
 from .pose import Pose, frame_from_axes
 
@@ -50,9 +51,9 @@ class GripperGeometry:
     pad_length: float
 
 
-def gripper_geometry(env) -> GripperGeometry:
+def gripper_geometry(env: ToolEnv) -> GripperGeometry:
     """The geometry of the environment's gripper (computed in a scratch ``MjData``, nothing is moved)."""
-    model = env.sim.model._model
+    model = env.mj_model
     gripper = env._gripper_model()
     robot = env.robots[0]
     arm = robot.arms[0]
@@ -140,7 +141,7 @@ class GraspPlan:
         return self.options[0][1] if self.options else None
 
 
-def part_world_mesh(env, part_id: str) -> trimesh.Trimesh:
+def part_world_mesh(env: ToolEnv, part_id: str) -> trimesh.Trimesh:
     """The part's surface mesh in world coordinates at its current pose."""
     if part_id not in env.parts:
         raise InputError(f"unknown part {part_id!r}; the scene has: {', '.join(env.parts)}")
@@ -155,7 +156,7 @@ def part_world_mesh(env, part_id: str) -> trimesh.Trimesh:
 
 
 def plan_grasp(
-    env,
+    env: ToolEnv,
     part_id: str,
     *,
     near: ArrayLike | None = None,

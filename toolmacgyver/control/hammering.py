@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from ._tool import PeakLoads, intact, take_up
 from .grasping import part_world_mesh
@@ -42,7 +43,7 @@ SWING_JUMP = 0.1
 STRIKE_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0)
 
 
-def _strike_face(env, handle_part: str, grip: np.ndarray):
+def _strike_face(env: ToolEnv, handle_part: str, grip: np.ndarray):
     """The striking face of the head: its outward normal (3,) and centre (3,) in the world, and the handle's
     direction (3,) from the grip to the head.
 
@@ -79,9 +80,9 @@ def _strike_face(env, handle_part: str, grip: np.ndarray):
     return normal, face, handle
 
 
-def _joint_point(env, handle_part: str, heads: list[str], points: np.ndarray) -> np.ndarray:
+def _joint_point(env: ToolEnv, handle_part: str, heads: list[str], points: np.ndarray) -> np.ndarray:
     """Where the head meets the handle: the handle's engaged magnet (else the head point nearest the handle)."""
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     for pair in env.magnets.pairs:
         if (
             pair.state == "engaged"
@@ -116,7 +117,7 @@ def _tool_rotation(normal: np.ndarray, handle: np.ndarray, heading: np.ndarray) 
 
 
 def strike(
-    env,
+    env: ToolEnv,
     handle_part: str,
     *,
     speed: float = STRIKE_SPEED,
@@ -145,7 +146,7 @@ def strike(
     failed = take_up(env, arm, handle_part, record)
     if failed:
         return failed
-    data = env.sim.data._data
+    data = env.mj_data
     nail_top = _nail_top(env)
     site = arm.site_pose
     normal, face, handle = _strike_face(env, handle_part, site.position)
@@ -325,10 +326,12 @@ class _Swing:
         return np.array([np.interp(fraction, self.fractions, j) for j in self.joints.T])
 
 
-def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int, swing: _Swing) -> float:
+def _blow(
+    env: ToolEnv, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int, swing: _Swing
+) -> float:
     """One blow: from ``ready`` down to ``bottom`` at constant ``speed`` [m/s] along ``swing``, then a short
     press; returns the head's speed [m/s] just before the nail first moved (0 if it did not)."""
-    data = env.sim.data._data
+    data = env.mj_data
     depth = env.fixture.measure(data)["nail_depth"]
     distance = float(np.linalg.norm(bottom.position - ready.position))
     count = max(2, int(np.ceil(distance / (speed * arm.controller.period))))
@@ -344,7 +347,7 @@ def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int
     return impact
 
 
-def _ease_off(env, arm: Arm, bottom: Pose, swing: _Swing) -> None:
+def _ease_off(env: ToolEnv, arm: Arm, bottom: Pose, swing: _Swing) -> None:
     """End the press after a blow gradually: the command moves from ``bottom`` (below the nail's head) back
     to where the hand is over :data:`EASE_OFF_TIME`, then holds there. Letting go of the press in one step
     springs the bent magnet joint back: 10 N, breaking a joint the blow itself loaded with 6 N (measured)."""
@@ -355,18 +358,16 @@ def _ease_off(env, arm: Arm, bottom: Pose, swing: _Swing) -> None:
     arm.controller.hold_current()
 
 
-def _nail_top(env) -> np.ndarray:
-    data, model = env.sim.data._data, env.sim.model._model
+def _nail_top(env: ToolEnv) -> np.ndarray:
+    data, model = env.mj_data, env.mj_model
     geom = model.geom("fixture_nail_head0").id
     return data.geom_xpos[geom] + [0.0, 0.0, model.geom_size[geom][1]]
 
 
-def _body_speed(env, body: int) -> float:
+def _body_speed(env: ToolEnv, body: int) -> float:
     """Linear speed [m/s] of a body's origin (from MuJoCo's body velocity, world frame)."""
     import mujoco
 
     velocity = np.zeros(6)
-    mujoco.mj_objectVelocity(
-        env.sim.model._model, env.sim.data._data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0
-    )
+    mujoco.mj_objectVelocity(env.mj_model, env.mj_data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0)
     return float(np.linalg.norm(velocity[3:]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from ._tool import PeakLoads, head_geometry, intact, take_up
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
@@ -30,7 +31,7 @@ ABOVE = 0.06
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
+def slide_and_lift(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Slide the held spatula's blade along the table under the lettuce, then level it and lift.
 
     The tool is first lifted clear of the table (:func:`lift_clear`). The blade is turned face up, nose down
@@ -45,7 +46,7 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     failed = take_up(env, arm, handle_part, record)
     if failed:
         return failed
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     lettuce = data.xpos[model.body("fixture_lettuce").id].copy()
     half = np.asarray(env.fixture.spec.size, dtype=float)
     table = float(env.table_offset[2])

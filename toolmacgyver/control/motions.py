@@ -15,9 +15,11 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from .controller import MinkArmIK
 from .ik import IKResult
 from .pose import Pose
@@ -166,7 +168,7 @@ class Arm:
     :meth:`record` starts the record (steps, time, magnet and grasp events) of one motion.
     """
 
-    def __init__(self, env):
+    def __init__(self, env: ToolEnv):
         robot = env.robots[0]
         controller = robot.composite_controller
         if not isinstance(controller, MinkArmIK):
@@ -184,12 +186,12 @@ class Arm:
     # -- state -------------------------------------------------------------------------------------------
 
     @property
-    def data(self):
-        return self.env.sim.data._data
+    def data(self) -> mujoco.MjData:
+        return self.env.mj_data
 
     @property
-    def model(self):
-        return self.env.sim.model._model
+    def model(self) -> mujoco.MjModel:
+        return self.env.mj_model
 
     @property
     def joints(self) -> np.ndarray:
@@ -439,7 +441,7 @@ def _trace(ik, path: list[Pose], q: np.ndarray) -> list[np.ndarray]:
 
 
 def move_to(
-    env,
+    env: ToolEnv,
     pose: Pose,
     *,
     speed: float = MOVE_SPEED,
@@ -506,7 +508,7 @@ def move_to(
     return record.result(Status.OK, **details)
 
 
-def _gripper(env, command: float, steps: int, arm: Arm | None) -> tuple[Arm, MotionResult]:
+def _gripper(env: ToolEnv, command: float, steps: int, arm: Arm | None) -> tuple[Arm, MotionResult]:
     arm = arm or Arm(env)
     record = arm.record()
     hold = arm.commanded_pose
@@ -516,12 +518,12 @@ def _gripper(env, command: float, steps: int, arm: Arm | None) -> tuple[Arm, Mot
     return arm, record.result(Status.OK, finger_qpos=np.asarray(fingers).tolist(), held=arm.held)
 
 
-def open_gripper(env, *, steps: int = 8, arm: Arm | None = None) -> MotionResult:
+def open_gripper(env: ToolEnv, *, steps: int = 8, arm: Arm | None = None) -> MotionResult:
     """Open the fingers in place (the grasp assist lets go of any part)."""
     return _gripper(env, OPEN, steps, arm)[1]
 
 
-def close_gripper(env, *, steps: int = 10, arm: Arm | None = None) -> MotionResult:
+def close_gripper(env: ToolEnv, *, steps: int = 10, arm: Arm | None = None) -> MotionResult:
     """Close the fingers in place; ``details["held"]`` names the part the grasp assist took, if any."""
     return _gripper(env, CLOSE, steps, arm)[1]
 

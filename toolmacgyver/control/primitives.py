@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _stage_entry
 from .attaching import attach
 from .grasping import GraspPlan, approach_tilt, part_world_mesh, plan_grasp
@@ -33,7 +34,7 @@ HEAD_CLEARANCE = 0.05
 
 
 def pick(
-    env,
+    env: ToolEnv,
     part_id: str,
     *,
     grasp: GraspPlan | None = None,
@@ -121,7 +122,7 @@ def pick(
     )
 
 
-def release(env, *, retreat: float = 0.06, arm: Arm | None = None) -> MotionResult:
+def release(env: ToolEnv, *, retreat: float = 0.06, arm: Arm | None = None) -> MotionResult:
     """Open the gripper and back off ``retreat`` [m] along the approach axis (straight up for a top grasp).
 
     The released part is left to the physics: a cantilevered handle may break its magnet joint (the events
@@ -141,7 +142,7 @@ def release(env, *, retreat: float = 0.06, arm: Arm | None = None) -> MotionResu
     return record.result(Status.OK, **details)
 
 
-def tool_parts(env, handle_part: str) -> list[str]:
+def tool_parts(env: ToolEnv, handle_part: str) -> list[str]:
     """The handle and every part joined to it through engaged magnets (a connected component)."""
     joined, frontier = {handle_part}, [handle_part]
     links = env.magnets.connected_parts()
@@ -155,7 +156,7 @@ def tool_parts(env, handle_part: str) -> list[str]:
     return sorted(joined, key=lambda p: (p != handle_part, p))
 
 
-def far_end(env, part_id: str, away_from: ArrayLike, *, inset: float = 0.03) -> np.ndarray:
+def far_end(env: ToolEnv, part_id: str, away_from: ArrayLike, *, inset: float = 0.03) -> np.ndarray:
     """A point (3,) [m, world] on the part's long axis, ``inset`` [m] from its end farther from ``away_from``
     (3,) [m, world]: where to hold a handle whose other end is to be attached (or is attached)."""
     vertices = np.asarray(part_world_mesh(env, part_id).vertices)
@@ -167,7 +168,7 @@ def far_end(env, part_id: str, away_from: ArrayLike, *, inset: float = 0.03) -> 
     return centre + max(extent - inset, 0.0) * axis
 
 
-def free_end(env, handle_part: str, *, inset: float = 0.03) -> np.ndarray:
+def free_end(env: ToolEnv, handle_part: str, *, inset: float = 0.03) -> np.ndarray:
     """A point (3,) [m, world] on the handle's long axis ``inset`` from the end away from the joined parts
     (from its magnets, when nothing is joined yet)."""
     others = [p for p in tool_parts(env, handle_part) if p != handle_part]
@@ -181,7 +182,7 @@ def free_end(env, handle_part: str, *, inset: float = 0.03) -> np.ndarray:
 
 
 def pick_tool(
-    env, handle_part: str, *, inset: float = 0.03, lift: float = 0.1, arm: Arm | None = None
+    env: ToolEnv, handle_part: str, *, inset: float = 0.03, lift: float = 0.1, arm: Arm | None = None
 ) -> MotionResult:
     """Grasp the assembled tool by its handle ``inset`` [m] from the handle's free end, and lift it.
 
@@ -223,7 +224,7 @@ def pick_tool(
     return record.result(Status.OK, parts=parts, rises=rises, inset=float(depth), **dict(picked.details))
 
 
-def _handle_length(env, part_id: str) -> float:
+def _handle_length(env: ToolEnv, part_id: str) -> float:
     vertices = np.asarray(part_world_mesh(env, part_id).vertices)
     centred = vertices - vertices.mean(axis=0)
     axis = np.linalg.eigh(np.cov(centred.T))[1][:, 2]

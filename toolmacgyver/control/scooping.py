@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from ._tool import PeakLoads, head_geometry, holding_tool, intact
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
@@ -41,7 +42,7 @@ def _opening(points: np.ndarray) -> np.ndarray:
     return axis if on_top >= on_bottom else -axis
 
 
-def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
+def scoop(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Dip the held spoon into the bowl beside the heap of beans, drag it through the heap, level it and lift.
 
     The spoon is pitched :data:`SCOOP_PITCH_DEG` about its side axis so the opening faces the drag and the
@@ -58,7 +59,7 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     failed = holding_tool(env, arm, handle_part, record)
     if failed:
         return failed
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     spec = env.fixture.spec
     bowl = data.xpos[model.body("fixture_bowl").id].copy()
     floor = bowl[2] + spec.wall_thickness

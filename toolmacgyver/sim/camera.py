@@ -6,8 +6,8 @@ ray-plane ground truth to float precision with the pixel-centre convention, row 
 precise and bottom-up. The frames this module makes feed :func:`toolmacgyver.segmentation.segment_scene` as
 real camera frames would.
 
-This module imports MuJoCo only (never robosuite), and works on plain MuJoCo models as on a robosuite env's
-``env.sim.model._model`` / ``env.sim.data._data``.
+This module imports MuJoCo only (never robosuite), and works on plain MuJoCo models as on a tool-construction
+env's ``env.mj_model`` / ``env.mj_data`` (see :mod:`toolmacgyver.sim.boundary`).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import EnvironmentProblem, InputError
 from ..segmentation.rgbd import RGBDFrame
+from .boundary import wrapper_hint
 
 #: Geom groups robosuite renders: group 1 (visual geoms) shown, group 0 (collision geoms) hidden.
 ROBOSUITE_GEOMGROUP = (0, 1, 0, 0, 0, 0)
@@ -36,15 +37,17 @@ _OPENCV_FROM_MUJOCO = np.diag([1.0, -1.0, -1.0])
 
 def _check_model(model: object) -> mujoco.MjModel:
     if not isinstance(model, mujoco.MjModel):
-        hint = " (for a robosuite env pass env.sim.model._model)" if hasattr(model, "_model") else ""
-        raise InputError(f"model must be a mujoco.MjModel, got {type(model).__name__}{hint}")
+        raise InputError(
+            f"model must be a mujoco.MjModel, got {type(model).__name__}{wrapper_hint(model, 'model')}"
+        )
     return model
 
 
 def _check_data(data: object) -> mujoco.MjData:
     if not isinstance(data, mujoco.MjData):
-        hint = " (for a robosuite env pass env.sim.data._data)" if hasattr(data, "_data") else ""
-        raise InputError(f"data must be a mujoco.MjData, got {type(data).__name__}{hint}")
+        raise InputError(
+            f"data must be a mujoco.MjData, got {type(data).__name__}{wrapper_hint(data, 'data')}"
+        )
     return data
 
 
@@ -286,7 +289,7 @@ def _render_both(renderer: mujoco.Renderer) -> tuple[np.ndarray, np.ndarray]:
     buffer = np.empty((renderer._height, renderer._width), dtype=np.float32)
     mujoco.mjr_render(renderer._rect, renderer._scene, renderer._mjr_context)
     mujoco.mjr_readPixels(rgb, buffer, renderer._rect, renderer._mjr_context)
-    model = renderer._model
+    model = renderer.model
     near = np.float32(model.vis.map.znear * model.stat.extent)
     far = np.float32(model.vis.map.zfar * model.stat.extent)
     c_coef = np.float32(-0.5) * (-(far + near) / (far - near)) - np.float32(0.5)

@@ -47,6 +47,7 @@ from robosuite.utils.mjcf_utils import new_element
 from robosuite.utils.observables import Observable, sensor
 
 from ..errors import InputError
+from . import boundary
 from .fixtures import BowlFixture, LettuceFixture, NailFixture, enable_sleeping, make_fixture
 from .grasp import GraspAssist
 from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
@@ -280,9 +281,19 @@ class ToolConstructionEnv(ManipulationEnv):
         gripper = self.robots[0].gripper
         return gripper["right"] if isinstance(gripper, dict) else gripper
 
+    @property
+    def mj_model(self) -> mujoco.MjModel:
+        """The raw MuJoCo model of the simulation (a new one after a hard reset)."""
+        return boundary.mj_model(self.sim)
+
+    @property
+    def mj_data(self) -> mujoco.MjData:
+        """The raw MuJoCo data of the simulation."""
+        return boundary.mj_data(self.sim)
+
     def _setup_references(self):
         super()._setup_references()
-        model = self.sim.model._model
+        model = self.mj_model
         self.part_body_ids = {
             pid: self.sim.model.body_name2id(part.root_body) for pid, part in self.parts.items()
         }
@@ -316,11 +327,11 @@ class ToolConstructionEnv(ManipulationEnv):
 
         @sensor(modality=modality)
         def magnet_loads(obs_cache):
-            return self.magnets.loads(self.sim.data._data)
+            return self.magnets.loads(self.mj_data)
 
         @sensor(modality=modality)
         def fixture_state(obs_cache):
-            return np.array(list(self.fixture.measure(self.sim.data._data).values()))
+            return np.array(list(self.fixture.measure(self.mj_data).values()))
 
         @sensor(modality=modality)
         def part_grasped(obs_cache):
@@ -348,7 +359,7 @@ class ToolConstructionEnv(ManipulationEnv):
 
     def _reset_internal(self):
         super()._reset_internal()
-        data = self.sim.data._data
+        data = self.mj_data
         self.magnets.reset(data)
         self.grasp_assist.reset(data)
         self._gripper_closing = False
@@ -357,7 +368,7 @@ class ToolConstructionEnv(ManipulationEnv):
             for pid, part in self.parts.items():
                 data.qpos[self._free_qpos(part) : self._free_qpos(part) + 7] = self.sample_part_pose(pid)
         self.fixture.reset(data, self.rng)
-        mujoco.mj_forward(self.sim.model._model, data)
+        mujoco.mj_forward(self.mj_model, data)
 
     def _free_qpos(self, part: PartObject) -> int:
         return int(self.sim.model.get_joint_qpos_addr(part.joints[0])[0])
@@ -373,11 +384,11 @@ class ToolConstructionEnv(ManipulationEnv):
         super()._pre_action(action, policy_step)
         if policy_step and len(action):
             self._gripper_closing = float(action[-1]) > 0  # robosuite grippers: -1 open, +1 close, last
-        self.magnets.before_substep(self.sim.data._data)
+        self.magnets.before_substep(self.mj_data)
 
     def _update_observables(self, force=False):
         if not force:  # called after every physics substep: the constraint forces are valid now
-            model, data = self.sim.model._model, self.sim.data._data
+            model, data = self.mj_model, self.mj_data
             self.magnet_events_this_step.extend(self.magnets.after_substep(model, data))
             self.grasp_assist.update(model, data, self._gripper_closing)
         super()._update_observables(force=force)
@@ -401,7 +412,7 @@ class ToolConstructionEnv(ManipulationEnv):
         """The fixture's check (nail driven, beans carried, lettuce lifted) with the tool in one piece: no magnet
         joint broke since the reset, even one that snapped back (magnets still touching re-engage at once); a
         strike also needs a joint engaged, so that the nail was driven by a built tool."""
-        data = self.sim.data._data
+        data = self.mj_data
         if not (self.fixture.success(data) and self.tool_intact()):
             return False
         return self.scenario.task != "strike" or bool(self.magnets.engaged_mask().any())
@@ -427,7 +438,7 @@ class ToolConstructionEnv(ManipulationEnv):
         reward, in the bands of the module docstring's table."""
         if self._check_success():
             return "success", REWARD_SUCCESS
-        data = self.sim.data._data
+        data = self.mj_data
         if self.magnets.engaged_mask().any():
             return "engaged", float(REWARD_ENGAGED + REWARD_PROGRESS * self.task_progress())
         held = self.grasp_assist.held
@@ -452,7 +463,7 @@ class ToolConstructionEnv(ManipulationEnv):
         ``success_depth``, beans carried over ``success_beans``, or the leaf's height over ``success_height``
         while it rests on a part (0 otherwise)."""
         fixture, spec = self.fixture, self.scenario.fixture
-        measured = fixture.measure(self.sim.data._data)
+        measured = fixture.measure(self.mj_data)
         if isinstance(fixture, NailFixture):
             fraction = measured["nail_depth"] / spec.success_depth
         elif isinstance(fixture, BowlFixture):
@@ -481,7 +492,7 @@ class ToolConstructionEnv(ManipulationEnv):
 
         spec = self.camera_spec(camera)
         size = (width or spec.width, height or spec.height)
-        model = self.sim.model._model
+        model = self.mj_model
         key = (spec.name, *size)
         cached = self._cameras.get(key)
         if cached is None or cached.model is not model:
@@ -490,7 +501,7 @@ class ToolConstructionEnv(ManipulationEnv):
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, size[0])
             model.vis.global_.offheight = max(model.vis.global_.offheight, size[1])
             cached = self._cameras[key] = RgbdCamera(model, spec.name, width=size[0], height=size[1])
-        return cached.render(self.sim.data._data)
+        return cached.render(self.mj_data)
 
     def camera_spec(self, camera: str | None = None):
         """The scenario's spec of a camera (default: the overhead one); unknown names list the valid ones."""

@@ -97,7 +97,7 @@ class MagnetSystem:
 
     def bind(self, model: mujoco.MjModel) -> None:
         """Resolve site, body and equality ids in ``model`` (after every model (re)load)."""
-        self._model = model
+        self._mj_model = model
         name2id = mujoco.mj_name2id
         self._site_a = np.array([name2id(model, mujoco.mjtObj.mjOBJ_SITE, p.a.site) for p in self.pairs], int)
         self._site_b = np.array([name2id(model, mujoco.mjtObj.mjOBJ_SITE, p.b.site) for p in self.pairs], int)
@@ -113,7 +113,7 @@ class MagnetSystem:
         for pair, eq in zip(self.pairs, self._eq, strict=True):
             pair.state, pair.peak_load, pair.seated = "idle", 0.0, False
             data.eq_active[eq] = 0
-            self._model.eq_solref[eq] = WELD_SOLREF
+            self._mj_model.eq_solref[eq] = WELD_SOLREF
         self.events.clear()
 
     # -- queries -----------------------------------------------------------------------------------------

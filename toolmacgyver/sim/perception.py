@@ -65,7 +65,7 @@ class ScenePerception:
 
 def robot_geoms(env) -> np.ndarray:
     """Ids of every geom on the robot and its gripper (bodies below the robot's root body)."""
-    model = env.sim.model._model
+    model = env.mj_model
     root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, env.robots[0].robot_model.root_body)
     bodies = np.arange(model.nbody)
     below = np.zeros(model.nbody, dtype=bool)
@@ -84,7 +84,7 @@ def capture_frames(env, *, cameras: tuple[str, ...] | None = None, self_filter: 
         frame = env.capture_rgbd(name)
         if robot is not None:
             camera = env._cameras[(name, frame.depth.shape[1], frame.depth.shape[0])]
-            seen = camera.render_segmentation(env.sim.data._data)
+            seen = camera.render_segmentation(env.mj_data)
             depth = np.where(np.isin(seen, robot), 0.0, frame.depth)
             frame = RGBDFrame(depth, frame.K, frame.world_from_camera, frame.rgb, frame.camera)
         frames.append(frame)

@@ -216,14 +216,14 @@ class Recorder:
 
     def _bind_scene(self, env) -> None:
         """Follow the scene of ``env``'s model; its static geometry is logged unless it is already there."""
-        model = env.sim.model._model
+        model = env.mj_model
         if self._scene is not None:  # a new model (a hard reset): send what the old one buffered
             self._scene.flush()
             self._frames_before += self._scene.frames_logged
         self._scene = SceneStream(self.stream, model)
         key = geometry_key(model, self._scene.geoms)
         if key != self._geometry:
-            self._scene.log_geometry(env.sim.data._data)
+            self._scene.log_geometry(env.mj_data)
             self._geometry = key
 
     # -- run_build callbacks -------------------------------------------------------------------------------
@@ -292,10 +292,10 @@ class Recorder:
     def on_step(self, env, info) -> None:
         start = time.perf_counter()
         self._steps += 1
-        if self._scene is None or env.sim.model._model is not self._scene.model:
+        if self._scene is None or env.mj_model is not self._scene.model:
             self._bind_scene(env)  # a hard reset made a new model
         self._clock(env)
-        data = env.sim.data._data
+        data = env.mj_data
         if self._pairs:
             self._peak = np.maximum(self._peak, env.magnets.loads(data))
         for event in info.get("magnet_events", ()):
@@ -313,7 +313,7 @@ class Recorder:
 
     def _clock(self, env) -> float:
         """Continuous sim time [s]: the simulator restarts its clock at each reset, this one runs on."""
-        raw = float(env.sim.data._data.time)
+        raw = float(env.mj_data.time)
         if raw + 1e-9 < self._last_raw:
             self._offset += self._last_raw
         self._last_raw = raw
@@ -334,7 +334,7 @@ class Recorder:
         self._next_pose = (
             math.floor(now * self.pose_rate + POSE_TIME_TOL * self.pose_rate) + 1
         ) / self.pose_rate
-        self._scene.record(env.sim.data._data, {"sim_time": now, ATTEMPT_TIMELINE: attempt})
+        self._scene.record(env.mj_data, {"sim_time": now, ATTEMPT_TIMELINE: attempt})
         if self._pairs:
             engaged = set(np.flatnonzero(env.magnets.engaged_mask() | (self._peak > 0)).tolist())
             for k in engaged | self._engaged_logged:
@@ -373,7 +373,7 @@ class Recorder:
         self.stream.log("log/magnets", rr.TextLog(f"magnets {parts} {event.kind}{load}", level=level))
 
     def _render(self, env) -> np.ndarray:
-        return self._frames.render(env.sim.model._model, env.sim.data._data)
+        return self._frames.render(env.mj_model, env.mj_data)
 
     # -- the end -------------------------------------------------------------------------------------------
 

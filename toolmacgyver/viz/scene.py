@@ -182,8 +182,11 @@ class SceneStream:
         flush_frames: int = FLUSH_FRAMES,
     ) -> None:
         if not isinstance(model, mujoco.MjModel):
-            hint = " (for a robosuite env pass env.sim.model._model)" if hasattr(model, "_model") else ""
-            raise InputError(f"model must be a mujoco.MjModel, got {type(model).__name__}{hint}")
+            from ..sim.boundary import wrapper_hint
+
+            raise InputError(
+                f"model must be a mujoco.MjModel, got {type(model).__name__}{wrapper_hint(model, 'model')}"
+            )
         if not isinstance(flush_frames, int) or flush_frames < 1:
             raise InputError(f"flush_frames must be a positive integer, got {flush_frames!r}")
         self.stream, self.model, self.root = stream, model, root.rstrip("/")
