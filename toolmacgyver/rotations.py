@@ -1,0 +1,268 @@
+"""Rotations in MuJoCo's quaternion order: every quaternion in and out of this module is ``quat_wxyz``.
+
+MuJoCo and mink order a quaternion (w, x, y, z); scipy orders it (x, y, z, w); robosuite's observations are
+(x, y, z, w). Conversions between quaternions, rotation matrices, rotation vectors, Euler angles and scipy
+``Rotation`` objects happen here and nowhere else. Plain numpy and scipy: importable without robosuite or
+MuJoCo.
+
+Conventions
+-----------
+- A quaternion comes back as the cover with ``w >= 0`` (``q`` and ``-q`` are the same rotation); one with
+  ``w = 0`` (a half turn) is returned as computed.
+- A rotation matrix ``R`` (3, 3) is ``parent_from_child``: its columns are the child frame's axes in the
+  parent, ``p_parent = R @ p_child``.
+- Euler angles are ``[roll, pitch, yaw]`` [deg] about the fixed x, y, z axes: ``R = Rz(yaw) @ Ry(pitch) @
+  Rx(roll)`` (scipy ``"xyz"``, extrinsic), as the scenario specs write them.
+
+Bad input (a wrong shape, NaN or infinity, a zero quaternion or axis, a matrix that is not a rotation) raises
+:class:`toolmacgyver.errors.InputError` naming the argument and the value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from .errors import InputError
+
+#: A quaternion or axis shorter than this is zero: it gives no rotation.
+ZERO_NORM = 1e-9
+#: A matrix whose determinant is farther than this from 1 is not a rotation.
+DET_TOL = 1e-3
+
+__all__ = [
+    "align_vectors",
+    "look_at",
+    "matrix_from_axis_angle",
+    "matrix_from_euler_deg",
+    "matrix_from_quat",
+    "matrix_from_rotvec",
+    "matrix_from_yaw",
+    "multiply",
+    "quat_from_axis_angle",
+    "quat_from_euler_deg",
+    "quat_from_matrix",
+    "quat_from_rotation",
+    "quat_from_rotvec",
+    "quat_from_yaw",
+    "quat_from_z_axis",
+    "rotation_from_quat",
+    "rotvec_from_quat",
+    "wxyz_from_xyzw",
+    "xyzw_from_wxyz",
+]
+
+
+def _array(value: ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, or an InputError naming ``what``."""
+    try:
+        out = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a finite array of shape {shape}, got {value!r}") from None
+    if out.size == int(np.prod(shape)) and out.shape != shape and len(shape) == 1:
+        out = out.reshape(shape)
+    if out.shape != shape:
+        raise InputError(f"{what} must have shape {shape}, got shape {out.shape}")
+    if not np.all(np.isfinite(out)):
+        raise InputError(f"{what} must be finite, got {out.tolist()}")
+    return out
+
+
+def _nonzero(value: ArrayLike, size: int, what: str) -> np.ndarray:
+    out = _array(value, (size,), what)
+    if np.linalg.norm(out) < ZERO_NORM:
+        raise InputError(f"{what} must be non-zero, got {out.tolist()}")
+    return out
+
+
+def _canonical(quat_wxyz: np.ndarray) -> np.ndarray:
+    return quat_wxyz if quat_wxyz[0] >= 0 else -quat_wxyz
+
+
+# -- quaternion order --------------------------------------------------------------------------------------
+
+
+def xyzw_from_wxyz(quat_wxyz: ArrayLike) -> np.ndarray:
+    """Quaternions (..., 4) reordered from MuJoCo's (w, x, y, z) to (x, y, z, w) (robosuite's observations,
+    rerun, scipy); a plain reorder, for whole arrays of them."""
+    q = np.asarray(quat_wxyz, dtype=np.float64)
+    if q.shape[-1:] != (4,):
+        raise InputError(f"quaternions must have 4 components on the last axis, got shape {q.shape}")
+    return q[..., [1, 2, 3, 0]]
+
+
+def wxyz_from_xyzw(quat_xyzw: ArrayLike) -> np.ndarray:
+    """Quaternions (..., 4) reordered from (x, y, z, w) to MuJoCo's (w, x, y, z)."""
+    q = np.asarray(quat_xyzw, dtype=np.float64)
+    if q.shape[-1:] != (4,):
+        raise InputError(f"quaternions must have 4 components on the last axis, got shape {q.shape}")
+    return q[..., [3, 0, 1, 2]]
+
+
+# -- quaternions and scipy ---------------------------------------------------------------------------------
+
+
+def rotation_from_quat(quat_wxyz: ArrayLike) -> Rotation:
+    """The scipy ``Rotation`` of a quaternion (4,) (w, x, y, z), any non-zero norm (scipy normalises it)."""
+    w, x, y, z = _nonzero(quat_wxyz, 4, "quat_wxyz")
+    return Rotation.from_quat([x, y, z, w])
+
+
+def quat_from_rotation(rotation: Rotation) -> np.ndarray:
+    """The unit quaternion (4,) (w, x, y, z), w >= 0, of a single scipy ``Rotation``."""
+    if not isinstance(rotation, Rotation) or not rotation.single:
+        raise InputError(f"rotation must be a single scipy Rotation, got {rotation!r}")
+    x, y, z, w = rotation.as_quat()
+    return _canonical(np.array([w, x, y, z]))
+
+
+def multiply(a_wxyz: ArrayLike, b_wxyz: ArrayLike) -> np.ndarray:
+    """The quaternion (4,) of rotation ``a`` after ``b`` (``R_a @ R_b``: ``b`` given in ``a``'s frame)."""
+    return quat_from_rotation(rotation_from_quat(a_wxyz) * rotation_from_quat(b_wxyz))
+
+
+# -- matrices ----------------------------------------------------------------------------------------------
+
+
+def matrix_from_quat(quat_wxyz: ArrayLike) -> np.ndarray:
+    """The rotation matrix (3, 3) of a quaternion (4,) (w, x, y, z), normalised first."""
+    return rotation_from_quat(quat_wxyz).as_matrix()
+
+
+def quat_from_matrix(matrix: ArrayLike) -> np.ndarray:
+    """The unit quaternion (4,) (w, x, y, z), w >= 0, of a rotation matrix (3, 3) (det 1 within
+    :data:`DET_TOL`; a slightly non-orthogonal one is taken to its nearest rotation)."""
+    m = _array(matrix, (3, 3), "rotation matrix")
+    det = float(np.linalg.det(m))
+    if abs(det - 1.0) > DET_TOL:
+        raise InputError(f"rotation must be a proper rotation (det 1), got det {det:.4f}")
+    return quat_from_rotation(Rotation.from_matrix(m))
+
+
+# -- axis and angle ----------------------------------------------------------------------------------------
+
+
+def quat_from_rotvec(rotvec: ArrayLike) -> np.ndarray:
+    """The quaternion (4,) of a rotation vector (3,) [rad] (axis times angle; zero is the identity)."""
+    return quat_from_rotation(Rotation.from_rotvec(_array(rotvec, (3,), "rotation vector")))
+
+
+def matrix_from_rotvec(rotvec: ArrayLike) -> np.ndarray:
+    """The rotation matrix (3, 3) of a rotation vector (3,) [rad]."""
+    return Rotation.from_rotvec(_array(rotvec, (3,), "rotation vector")).as_matrix()
+
+
+def rotvec_from_quat(quat_wxyz: ArrayLike) -> np.ndarray:
+    """The rotation vector (3,) [rad] of a quaternion (4,), angle in [0, pi]."""
+    return rotation_from_quat(quat_wxyz).as_rotvec()
+
+
+def _rotvec(axis: ArrayLike, angle: float) -> np.ndarray:
+    axis = _nonzero(axis, 3, "axis")
+    if not np.isfinite(angle):
+        raise InputError(f"angle must be finite [rad], got {angle!r}")
+    return axis / np.linalg.norm(axis) * angle
+
+
+def quat_from_axis_angle(axis: ArrayLike, angle: float) -> np.ndarray:
+    """The quaternion (4,) of a turn by ``angle`` [rad] about ``axis`` (3,) (any non-zero length)."""
+    return quat_from_rotation(Rotation.from_rotvec(_rotvec(axis, angle)))
+
+
+def matrix_from_axis_angle(axis: ArrayLike, angle: float) -> np.ndarray:
+    """The rotation matrix (3, 3) of a turn by ``angle`` [rad] about ``axis`` (3,) (any non-zero length)."""
+    return Rotation.from_rotvec(_rotvec(axis, angle)).as_matrix()
+
+
+def matrix_from_yaw(yaw: float) -> np.ndarray:
+    """The rotation matrix (3, 3) of a turn by ``yaw`` [rad] about the z axis."""
+    return matrix_from_rotvec((0.0, 0.0, yaw))
+
+
+def quat_from_yaw(yaw: float) -> np.ndarray:
+    """The quaternion (4,) of a turn by ``yaw`` [rad] about the z axis."""
+    return quat_from_rotvec((0.0, 0.0, yaw))
+
+
+# -- Euler angles ------------------------------------------------------------------------------------------
+
+
+def matrix_from_euler_deg(euler_deg: ArrayLike) -> np.ndarray:
+    """``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (3, 3) of ``euler_deg = [roll, pitch, yaw]`` [deg]."""
+    roll, pitch, yaw = np.radians(_array(euler_deg, (3,), "euler_deg"))
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return rz @ ry @ rx
+
+
+def quat_from_euler_deg(euler_deg: ArrayLike) -> np.ndarray:
+    """The quaternion (4,) of ``euler_deg = [roll, pitch, yaw]`` [deg] (the rotation of
+    :func:`matrix_from_euler_deg`)."""
+    return quat_from_rotation(Rotation.from_euler("xyz", np.radians(_array(euler_deg, (3,), "euler_deg"))))
+
+
+# -- from directions ---------------------------------------------------------------------------------------
+
+
+def quat_from_z_axis(axis: ArrayLike) -> np.ndarray:
+    """The quaternion (4,) of the shortest turn taking +z onto ``axis`` (3,) (any non-zero length); the half
+    turn about x when ``axis`` points along -z."""
+    axis = _nonzero(axis, 3, "axis")
+    axis = axis / np.linalg.norm(axis)
+    z = np.array([0.0, 0.0, 1.0])
+    cross, dot = np.cross(z, axis), float(z @ axis)
+    if dot < -1 + 1e-9:
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    quat = np.array([1.0 + dot, *cross])
+    return quat / np.linalg.norm(quat)
+
+
+def align_vectors(targets: ArrayLike, sources: ArrayLike, *, weights: ArrayLike | None = None) -> np.ndarray:
+    """The rotation matrix (3, 3) that best takes each of ``sources`` (n, 3) onto ``targets`` (n, 3), in
+    weighted least squares (Wahba's problem; scipy's ``Rotation.align_vectors``): ``R @ sources[i] ~
+    targets[i]``. With two pairs and a much larger first weight the first pair is matched exactly and the
+    second as closely as it allows."""
+    a = np.atleast_2d(np.asarray(targets, dtype=float))
+    b = np.atleast_2d(np.asarray(sources, dtype=float))
+    if (
+        a.shape != b.shape
+        or a.ndim != 2
+        or a.shape[1] != 3
+        or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b)))
+    ):
+        raise InputError(
+            f"targets and sources must be finite (n, 3) arrays of one shape, got {a.shape} and {b.shape}"
+        )
+    if np.any(np.linalg.norm(a, axis=1) < ZERO_NORM) or np.any(np.linalg.norm(b, axis=1) < ZERO_NORM):
+        raise InputError("targets and sources must be non-zero vectors")
+    rotation, _ = Rotation.align_vectors(a, b, weights=weights)
+    return rotation.as_matrix()
+
+
+def look_at(position: ArrayLike, target: ArrayLike, up_hint: ArrayLike = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """The quaternion (4,) of a MuJoCo camera at ``position`` (3,) [m] looking at ``target`` (3,) [m].
+
+    MuJoCo cameras look along their -z axis with +y up in the image, which is as close to ``up_hint`` (3,) as
+    the view allows; when the view is (nearly) along ``up_hint`` the image's up is the world +x axis.
+    """
+    forward = _array(target, (3,), "target") - _array(position, (3,), "position")
+    if np.linalg.norm(forward) < ZERO_NORM:
+        raise InputError(f"a camera cannot look at its own position {np.asarray(position).tolist()}")
+    forward /= np.linalg.norm(forward)
+    up = _nonzero(up_hint, 3, "up_hint")
+    if abs(forward @ up) > 0.99:
+        up = np.array([1.0, 0.0, 0.0])
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    return quat_from_matrix(np.column_stack([right, true_up, -forward]))
