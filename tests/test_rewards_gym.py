@@ -58,12 +58,12 @@ def _set_part(env, part_id, position, quat_wxyz=None):
 
 def _face_magnet(env, pair, gap):
     """Put part b of ``pair`` where its magnet faces part a's, axes opposed, ``gap`` [m] out along a's axis."""
-    from toolmacgyver.sim.parts import quat_wxyz_from_z_axis
+    from toolmacgyver.rotations import quat_from_z_axis
 
     model, data = env.sim.model._model, env.sim.data._data
     site_a, site_b = model.site(pair.a.site).id, model.site(pair.b.site).id
     axis_a = data.site_xmat[site_a].reshape(3, 3)[:, 2]
-    site_world, local_inv, body = quat_wxyz_from_z_axis(-axis_a), np.zeros(4), np.zeros(4)
+    site_world, local_inv, body = quat_from_z_axis(-axis_a), np.zeros(4), np.zeros(4)
     mujoco.mju_negQuat(local_inv, model.site_quat[site_b])
     mujoco.mju_mulQuat(body, site_world, local_inv)
     rotation = np.zeros(9)

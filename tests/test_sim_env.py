@@ -141,9 +141,9 @@ def _place_mated(env, pair_index):
     # orientation of b: rotate b's site axis onto -za
     site_b_local = model.site_quat[sb]
     target_axis = -za
-    from toolmacgyver.sim.parts import quat_wxyz_from_z_axis
+    from toolmacgyver.rotations import quat_from_z_axis
 
-    q_site_world = quat_wxyz_from_z_axis(target_axis)
+    q_site_world = quat_from_z_axis(target_axis)
     q_local_inv = np.zeros(4)
     mujoco.mju_negQuat(q_local_inv, site_b_local)
     q_body = np.zeros(4)

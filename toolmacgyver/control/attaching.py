@@ -7,6 +7,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _unit
@@ -313,7 +314,7 @@ def _plan_attach_pose(
     vertices = np.asarray(env.parts[held_part].mesh.vertices)
     candidates = []
     for twist in TWIST_STEPS_DEG:
-        rotation = _axis_rotation(goal_axis, np.radians(twist)) @ align @ current.rotation
+        rotation = rotations.matrix_from_axis_angle(goal_axis, np.radians(twist)) @ align @ current.rotation
         origin = goal_point + standoff * goal_axis - rotation @ point_part
         lowest = float((vertices @ rotation.T)[:, 2].min() + origin[2])
         raised = max(0.0, table - lowest)
@@ -336,15 +337,9 @@ def _rotation_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     cross, dot = np.cross(u, v), float(u @ v)
     if dot < -1 + 1e-9:
         perpendicular = np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0])
-        return _axis_rotation(perpendicular / np.linalg.norm(perpendicular), np.pi)
+        return rotations.matrix_from_axis_angle(perpendicular / np.linalg.norm(perpendicular), np.pi)
     skew = np.array([[0, -cross[2], cross[1]], [cross[2], 0, -cross[0]], [-cross[1], cross[0], 0]])
     return np.eye(3) + skew + skew @ skew / (1 + dot)
-
-
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
 
 
 def _pairs_between(env: ToolEnv, a: str, b: str):

@@ -15,6 +15,7 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike
 
+from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from .motions import Status
@@ -147,9 +148,7 @@ def part_world_mesh(env: ToolEnv, part_id: str) -> trimesh.Trimesh:
         raise InputError(f"unknown part {part_id!r}; the scene has: {', '.join(env.parts)}")
     position, quat = env.part_pose(part_id)
     transform = np.eye(4)
-    rotation = np.zeros(9)
-    mujoco.mju_quat2Mat(rotation, quat)
-    transform[:3, :3], transform[:3, 3] = rotation.reshape(3, 3), position
+    transform[:3, :3], transform[:3, 3] = rotations.matrix_from_quat(quat), position
     mesh = env.parts[part_id].mesh.copy()
     mesh.apply_transform(transform)
     return mesh
@@ -218,7 +217,7 @@ def plan_grasp(
         position = np.array([middle[0], middle[1], z])
         for sign in (1, -1):
             closing = sign * minor
-            approach_axis = _axis_rotation(closing, tilt) @ np.array([0.0, 0.0, -1.0])
+            approach_axis = rotations.matrix_from_axis_angle(closing, tilt) @ np.array([0.0, 0.0, -1.0])
             pose = Pose.from_matrix(position, frame_from_axes(approach_axis, closing))
             back = (top + APPROACH_HEIGHT - z) / max(np.cos(tilt), 0.2)
             options.append((pose, pose.translated(-back * approach_axis)))
@@ -230,12 +229,6 @@ def plan_grasp(
 def approach_tilt(pose: Pose) -> float:
     """Angle [rad] between a grip-site pose's approach (z) axis and straight down."""
     return float(np.arccos(np.clip(-pose.rotation[2, 2], -1.0, 1.0)))
-
-
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_rotvec(np.asarray(axis, float) / np.linalg.norm(axis) * angle).as_matrix()
 
 
 def _section(mesh: trimesh.Trimesh, point: np.ndarray, axis: np.ndarray) -> np.ndarray:

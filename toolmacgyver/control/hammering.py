@@ -7,14 +7,14 @@ surfaces are), never which construction it is, so a hammer fails only because th
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from .. import rotations
 from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from ._tool import PeakLoads, intact, take_up
 from .grasping import part_world_mesh
 from .motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, Status, move_to, waypoints
-from .pose import Pose, wxyz_from_rotation
+from .pose import Pose
 from .primitives import tool_parts
 
 #: Head material counts as beside the handle when it reaches this far [m] behind the joint.
@@ -112,8 +112,7 @@ def _tool_rotation(normal: np.ndarray, handle: np.ndarray, heading: np.ndarray) 
     handle = handle - (handle @ normal) * normal
     source = np.column_stack([normal, handle / np.linalg.norm(handle)])
     target = np.column_stack([[0.0, 0.0, -1.0], heading])
-    rotation, _ = Rotation.align_vectors(target.T, source.T, weights=[10.0, 1.0])
-    return rotation.as_matrix()
+    return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
 
 
 def strike(
@@ -159,14 +158,12 @@ def strike(
     radial /= np.linalg.norm(radial)
     plan = None
     for heading_deg in headings_deg:
-        heading = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        heading = rotations.matrix_from_yaw(np.radians(heading_deg)) @ radial
         rotation = _tool_rotation(normal_part, handle_part_axis, heading)
         poses = []
         for height in (STRIKE_HEIGHT + 0.05, STRIKE_HEIGHT, -STRIKE_DEPTH):
             origin = nail_top + np.array([0.0, 0.0, height]) - rotation @ face_part
-            poses.append(
-                Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
-            )
+            poses.append(Pose.from_matrix(origin, rotation).compose(part_from_site))
         if all(arm.reach(p).converged for p in poses):
             swing = _Swing.plan(arm, poses[0], poses[2])
             if swing is not None:

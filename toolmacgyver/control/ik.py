@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from .pose import Pose, rotation_from_wxyz
+from .pose import Pose
 
 
 @dataclass(frozen=True)
@@ -213,7 +213,7 @@ class ArmIK:
         data = self.configuration.data
         position_error = float(np.linalg.norm(data.site_xpos[self._site_id] - target.position))
         rotation = data.site_xmat[self._site_id].reshape(3, 3)
-        relative = rotation_from_wxyz(target.quat_wxyz).as_matrix().T @ rotation
+        relative = target.rotation.T @ rotation
         angle = float(np.arccos(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0)))
         return position_error, angle
 

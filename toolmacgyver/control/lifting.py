@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from .. import rotations
 from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from ._tool import PeakLoads, head_geometry, intact, take_up
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
-from .pose import Pose, wxyz_from_rotation
+from .pose import Pose
 
 #: The blade meets the table nose-down at this angle [deg], starts this far [m] short of the lettuce's
 #: near edge, slides this far [m] past its far edge at SLIDE_SPEED [m/s], then lifts it this high [m]
@@ -70,13 +70,13 @@ def slide_and_lift(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) ->
     def blade_rotation(forward: np.ndarray, tilt_deg: float) -> np.ndarray:
         """The handle's rotation that puts the blade face up, nose down by ``tilt_deg``, along ``forward``."""
         side = np.cross([0.0, 0.0, 1.0], forward)
-        tilt = Rotation.from_rotvec(side * np.radians(tilt_deg))
-        target = np.column_stack([tilt.apply([0.0, 0.0, 1.0]), tilt.apply(forward)])
-        return Rotation.align_vectors(target.T, source.T, weights=[10.0, 1.0])[0].as_matrix()
+        tilt = rotations.matrix_from_rotvec(side * np.radians(tilt_deg))
+        target = np.column_stack([tilt @ [0.0, 0.0, 1.0], tilt @ forward])
+        return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
 
     plan = None
     for heading_deg in SLIDE_HEADINGS_DEG:
-        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(ribs)
+        forward = rotations.matrix_from_yaw(np.radians(heading_deg)) @ ribs
         side = np.cross([0.0, 0.0, 1.0], forward)
         rotation = blade_rotation(forward, SLIDE_TILT_DEG)
         world = points_part @ rotation.T
@@ -88,8 +88,8 @@ def slide_and_lift(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) ->
         # The handle's origin: the tip at the start, the blade's middle on the leaf's, its lowest edge pressed.
         origin = (start - lead) * forward + (lettuce @ side - centre) * side
         origin[2] = table - SLIDE_PRESS - lowest
-        slide_quat = wxyz_from_rotation(Rotation.from_matrix(rotation))
-        level_quat = wxyz_from_rotation(Rotation.from_matrix(blade_rotation(forward, LIFT_TILT_DEG)))
+        slide_quat = rotations.quat_from_matrix(rotation)
+        level_quat = rotations.quat_from_matrix(blade_rotation(forward, LIFT_TILT_DEG))
         parts = [
             Pose(origin + ABOVE * UP, slide_quat),  # above the start
             Pose(origin, slide_quat),  # down on the table

@@ -1,7 +1,7 @@
 """Rigid poses in the world frame: a position and an orientation (quaternion w, x, y, z).
 
-MuJoCo and mink order quaternions (w, x, y, z); scipy orders them (x, y, z, w). The conversion happens here
-and nowhere else.
+MuJoCo and mink order quaternions (w, x, y, z); scipy orders them (x, y, z, w). The conversions between the
+two live in :mod:`toolmacgyver.rotations`.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation, Slerp
 
+from .. import rotations
 from ..errors import InputError
 
 
@@ -23,17 +24,6 @@ def _vector(value: ArrayLike, size: int, what: str) -> np.ndarray:
     if out.shape != (size,) or not np.all(np.isfinite(out)):
         raise InputError(f"{what} must be {size} finite numbers, got {value!r}")
     return out
-
-
-def rotation_from_wxyz(quat_wxyz: ArrayLike) -> Rotation:
-    q = np.asarray(quat_wxyz, dtype=float)
-    return Rotation.from_quat([q[1], q[2], q[3], q[0]])
-
-
-def wxyz_from_rotation(rotation: Rotation) -> np.ndarray:
-    x, y, z, w = rotation.as_quat()
-    quat = np.array([w, x, y, z])
-    return quat if w >= 0 else -quat  # one of the two covers, w >= 0
 
 
 @dataclass(frozen=True)
@@ -67,31 +57,28 @@ class Pose:
     @classmethod
     def from_matrix(cls, position: ArrayLike, rotation: ArrayLike) -> Pose:
         """From a position (3,) [m] and a rotation matrix (3, 3) whose columns are the frame's axes."""
-        matrix = np.asarray(rotation, dtype=float)
-        if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
-            raise InputError(f"rotation must be a finite (3, 3) matrix, got shape {matrix.shape}")
-        if abs(np.linalg.det(matrix) - 1.0) > 1e-3:
-            raise InputError(
-                f"rotation must be a proper rotation (det 1), got det {np.linalg.det(matrix):.4f}"
-            )
-        return cls(position, wxyz_from_rotation(Rotation.from_matrix(matrix)))
+        return cls(position, rotations.quat_from_matrix(rotation))
 
     @classmethod
     def from_axis_angle(cls, position: ArrayLike, axis_angle: ArrayLike) -> Pose:
         """From a position (3,) [m] and a rotation vector (3,) [rad] (axis times angle)."""
-        return cls(position, wxyz_from_rotation(Rotation.from_rotvec(_vector(axis_angle, 3, "axis_angle"))))
+        return cls(position, rotations.quat_from_rotvec(_vector(axis_angle, 3, "axis_angle")))
 
     # -- views -------------------------------------------------------------------------------------------
 
     @property
     def rotation(self) -> np.ndarray:
         """(3, 3) rotation matrix; its columns are the frame's x, y, z axes in the world."""
-        return rotation_from_wxyz(self.quat_wxyz).as_matrix()
+        return rotations.matrix_from_quat(self.quat_wxyz)
+
+    @property
+    def _scipy(self) -> Rotation:
+        return rotations.rotation_from_quat(self.quat_wxyz)
 
     @property
     def axis_angle(self) -> np.ndarray:
         """(3,) rotation vector [rad]: what robosuite's pose actions take."""
-        return rotation_from_wxyz(self.quat_wxyz).as_rotvec()
+        return rotations.rotvec_from_quat(self.quat_wxyz)
 
     def apply(self, points: ArrayLike) -> np.ndarray:
         """World coordinates of ``points`` (3,) or (n, 3) given in this frame."""
@@ -99,12 +86,11 @@ class Pose:
 
     def compose(self, other: Pose) -> Pose:
         """``self * other``: the pose of a frame given as ``other`` in this frame."""
-        rotation = rotation_from_wxyz(self.quat_wxyz) * rotation_from_wxyz(other.quat_wxyz)
-        return Pose(self.apply(other.position), wxyz_from_rotation(rotation))
+        return Pose(self.apply(other.position), rotations.multiply(self.quat_wxyz, other.quat_wxyz))
 
     def inverse(self) -> Pose:
-        rotation = rotation_from_wxyz(self.quat_wxyz).inv()
-        return Pose(-rotation.apply(np.array(self.position)), wxyz_from_rotation(rotation))
+        rotation = self._scipy.inv()
+        return Pose(-rotation.apply(np.array(self.position)), rotations.quat_from_rotation(rotation))
 
     def translated(self, offset: ArrayLike) -> Pose:
         """The same orientation, moved by ``offset`` (3,) [m] in the world frame."""
@@ -112,18 +98,16 @@ class Pose:
 
     def distance(self, other: Pose) -> tuple[float, float]:
         """(position distance [m], rotation angle [rad]) between two poses."""
-        relative = rotation_from_wxyz(self.quat_wxyz).inv() * rotation_from_wxyz(other.quat_wxyz)
+        relative = self._scipy.inv() * other._scipy
         return float(np.linalg.norm(self.position - other.position)), float(relative.magnitude())
 
     def interpolate(self, other: Pose, fractions: ArrayLike) -> list[Pose]:
         """Poses at ``fractions`` (k,) in [0, 1] of the way to ``other``: linear in position, slerp in rotation."""
         s = np.atleast_1d(np.asarray(fractions, dtype=float))
-        rotations = Rotation.concatenate(
-            [rotation_from_wxyz(self.quat_wxyz), rotation_from_wxyz(other.quat_wxyz)]
-        )
-        slerp = Slerp([0.0, 1.0], rotations)(np.clip(s, 0.0, 1.0))
+        ends = Rotation.concatenate([self._scipy, other._scipy])
+        slerp = Slerp([0.0, 1.0], ends)(np.clip(s, 0.0, 1.0))
         positions = self.position + np.outer(s, other.position - self.position)
-        return [Pose(p, wxyz_from_rotation(r)) for p, r in zip(positions, slerp, strict=True)]
+        return [Pose(p, rotations.quat_from_rotation(r)) for p, r in zip(positions, slerp, strict=True)]
 
 
 def frame_from_axes(z_axis: ArrayLike, x_hint: ArrayLike) -> np.ndarray:

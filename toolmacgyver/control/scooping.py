@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from .. import rotations
 from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from ._tool import PeakLoads, head_geometry, holding_tool, intact
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
-from .pose import Pose, wxyz_from_rotation
+from .pose import Pose
 
 #: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
 #: facing the beans), its back SCOOP_BACK_MARGIN [m] inside the bowl's near wall and its lowest point
@@ -80,24 +80,24 @@ def scoop(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     inner = spec.radius - spec.wall_thickness
     plan = None
     for heading_deg in SCOOP_HEADINGS_DEG:
-        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        forward = rotations.matrix_from_yaw(np.radians(heading_deg)) @ radial
         side = np.cross([0.0, 0.0, 1.0], forward)
 
         def placed(pitch_deg, along, up, forward=forward, side=side):
             """The hand pose that puts the scoop pitched ``pitch_deg``, its centre ``along`` [m] from the
             bowl's centre towards ``forward`` and its lowest point ``up`` [m] above the dragging height."""
-            pitch = Rotation.from_rotvec(side * np.radians(pitch_deg))
-            target = np.column_stack([pitch.apply([0.0, 0.0, 1.0]), pitch.apply(forward)])
-            rotation = Rotation.align_vectors(
+            pitch = rotations.matrix_from_rotvec(side * np.radians(pitch_deg))
+            target = np.column_stack([pitch @ [0.0, 0.0, 1.0], pitch @ forward])
+            rotation = rotations.align_vectors(
                 target.T, np.column_stack([opening_part, handle_axis]).T, weights=[10.0, 1.0]
-            )[0].as_matrix()
+            )
             world = (points_part - centre_part) @ rotation.T
             if along is None:  # the scoop's back just inside the near wall
                 along = -inner + SCOOP_BACK_MARGIN - float((world @ forward).min())
             centre = bowl + forward * along
             low = floor + SCOOP_CLEARANCE - world[:, 2].min() + up
             origin = np.array([*centre[:2], low]) - rotation @ centre_part
-            pose = Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
+            pose = Pose.from_matrix(origin, rotation).compose(part_from_site)
             return pose, along
 
         dip, start = placed(SCOOP_PITCH_DEG, None, 0.0)

@@ -22,44 +22,6 @@ import numpy as np
 _TINY = 1e-12
 
 
-def rotation_from_euler_deg(euler_deg) -> np.ndarray:
-    """``(3, 3)`` rotation ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``; ``euler_deg = [roll, pitch, yaw]`` [deg]."""
-    roll, pitch, yaw = np.radians(np.asarray(euler_deg, dtype=float))
-    cr, sr, cp, sp, cy, sy = (
-        np.cos(roll),
-        np.sin(roll),
-        np.cos(pitch),
-        np.sin(pitch),
-        np.cos(yaw),
-        np.sin(yaw),
-    )
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return rz @ ry @ rx
-
-
-def quat_wxyz_from_matrix(rotation: np.ndarray) -> np.ndarray:
-    """``(4,)`` unit quaternion, w first and w >= 0, of a ``(3, 3)`` rotation matrix."""
-    m = np.asarray(rotation, dtype=float)
-    trace = np.trace(m)
-    if trace > 0.0:
-        s = 2.0 * math.sqrt(trace + 1.0)
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], _TINY))
-        q = [0.0, 0.0, 0.0, 0.0]
-        q[0] = (m[k, j] - m[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (m[j, i] + m[i, j]) / s
-        q[1 + k] = (m[k, i] + m[i, k]) / s
-    quat = np.asarray(q)
-    quat /= np.linalg.norm(quat)
-    return -quat if quat[0] < 0 else quat
-
-
 def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     norm = float(np.linalg.norm(v))
     return v / norm if norm > _TINY else fallback

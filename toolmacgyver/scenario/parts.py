@@ -13,6 +13,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
+from .. import rotations
 from . import _geometry as geo
 from . import _validate as check
 from ._validate import ScenarioError
@@ -46,7 +47,7 @@ class BoxSpec:
 
     def rotation(self) -> np.ndarray:
         """``(3, 3)`` part_from_box rotation."""
-        return geo.rotation_from_euler_deg(self.euler_deg)
+        return rotations.matrix_from_euler_deg(self.euler_deg)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -305,7 +306,7 @@ class PartSpec:
         top = np.asarray(table_top, dtype=float)
         z = top[2] + self.rest_height(yaw, mesh_bounds)
         position = np.array([top[0] + x, top[1] + y, z])
-        return position, geo.quat_wxyz_from_matrix(self.placement.rotation(yaw))
+        return position, rotations.quat_from_matrix(self.placement.rotation(yaw))
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"id": self.id, "geometry": self.geometry}

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _geometry as geo
+from .. import rotations
 from . import _validate as check
 from ._validate import ScenarioError
 from ._validate import set_field as _set
@@ -39,7 +39,9 @@ class PlacementSpec:
 
     def rotation(self, yaw_deg: float = 0.0) -> np.ndarray:
         """``(3, 3)`` world_from_part rotation for a sampled ``yaw_deg``: ``Rz(yaw) @ R(euler_deg)``."""
-        return geo.rotation_from_euler_deg((0.0, 0.0, yaw_deg)) @ geo.rotation_from_euler_deg(self.euler_deg)
+        return rotations.matrix_from_euler_deg((0.0, 0.0, yaw_deg)) @ rotations.matrix_from_euler_deg(
+            self.euler_deg
+        )
 
     def sample(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """``(x, y, yaw_deg)`` drawn uniformly from the ranges with ``rng``."""

@@ -46,6 +46,7 @@ from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import new_element
 from robosuite.utils.observables import Observable, sensor
 
+from .. import rotations
 from ..errors import InputError
 from . import boundary
 from .fixtures import BowlFixture, LettuceFixture, NailFixture, enable_sleeping, make_fixture
@@ -101,26 +102,6 @@ def _checked_reward_scale(value) -> float | None:
     if not (np.isfinite(value) and value > 0):
         raise InputError(f"reward_scale must be a positive finite number or None (unscaled), got {value!r}")
     return float(value)
-
-
-def look_at_quat_wxyz(position, target, up_hint=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """Orientation (w, x, y, z) of a MuJoCo camera at ``position`` looking at ``target``.
-
-    MuJoCo cameras look along their -z axis with +y up in the image; when the view is vertical the image's up
-    is the world +x axis (away from the robot).
-    """
-    forward = np.asarray(target, float) - np.asarray(position, float)
-    forward /= np.linalg.norm(forward)
-    up = np.asarray(up_hint, float)
-    if abs(forward @ up) > 0.99:
-        up = np.array([1.0, 0.0, 0.0])
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, forward)
-    rotation = np.column_stack([right, true_up, -forward])
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, rotation.ravel())
-    return quat
 
 
 class ToolConstructionEnv(ManipulationEnv):
@@ -221,7 +202,7 @@ class ToolConstructionEnv(ManipulationEnv):
             arena.set_camera(
                 camera_name=camera.name,
                 pos=list(camera.position),
-                quat=list(look_at_quat_wxyz(camera.position, camera.look_at)),
+                quat=list(rotations.look_at(camera.position, camera.look_at)),  # image up: +x when vertical
                 camera_attribs={"fovy": f"{camera.fovy_deg:g}"},
             )
         self.parts = {spec.id: PartObject(spec, source_dir=self._source_dir) for spec in self.scenario.parts}
@@ -349,8 +330,7 @@ class ToolConstructionEnv(ManipulationEnv):
 
         @sensor(modality=modality)
         def quat(obs_cache):
-            wxyz = self.sim.data.body_xquat[body]
-            return np.array([wxyz[1], wxyz[2], wxyz[3], wxyz[0]])  # robosuite observations are xyzw
+            return rotations.xyzw_from_wxyz(self.sim.data.body_xquat[body])  # robosuite observations are xyzw
 
         pos.__name__, quat.__name__ = f"part_{pid}_pos", f"part_{pid}_quat"
         return [pos, quat]

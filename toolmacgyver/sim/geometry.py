@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from .. import rotations
 from ..errors import InputError
 
 #: coacd settings: concavity threshold 0.05 and at most 16 pieces keep a 3 mm scoop wall hollow (measured: the
@@ -99,13 +100,6 @@ def mesh_geoms(mesh: trimesh.Trimesh, *, cache_dir: Path | None = None) -> list[
     return geoms
 
 
-def _quat_from_euler_deg(euler_deg) -> tuple[float, float, float, float]:
-    from scipy.spatial.transform import Rotation
-
-    x, y, z, w = Rotation.from_euler("xyz", np.radians(euler_deg)).as_quat()
-    return (float(w), float(x), float(y), float(z))
-
-
 def part_geoms(part, *, source_dir: Path | None = None, cache_dir: Path | None = None) -> list[Geom]:
     """The geoms of a scenario part (a :class:`toolmacgyver.scenario.PartSpec`) in its own frame."""
     kind = part.geometry
@@ -116,7 +110,12 @@ def part_geoms(part, *, source_dir: Path | None = None, cache_dir: Path | None =
         return [Geom(kind, size)]
     if kind == "composite":
         return [
-            Geom("box", tuple(box.half_size), tuple(box.position), _quat_from_euler_deg(box.euler_deg))
+            Geom(
+                "box",
+                tuple(box.half_size),
+                tuple(box.position),
+                tuple(float(q) for q in rotations.quat_from_euler_deg(box.euler_deg)),
+            )
             for box in part.boxes
         ]
     if kind == "scoop":

@@ -8,23 +8,13 @@ import numpy as np
 from robosuite.models.objects import MujocoGeneratedObject
 from robosuite.utils.mjcf_utils import add_prefix, array_to_string, new_body, new_element, new_geom, new_site
 
+from .. import rotations
 from .geometry import Geom, mass_properties, part_geoms, part_mesh
 
 #: Magnet sites are drawn in site group 3, which offscreen perception renders hide (MuJoCo's default sitegroup
 #: shows 0-2), so the camera sees the parts as a depth sensor would.
 MAGNET_SITE_GROUP = 3
 MAGNET_RGBA = {"N": (0.85, 0.1, 0.1, 1.0), "S": (0.1, 0.2, 0.85, 1.0)}
-
-
-def quat_wxyz_from_z_axis(axis: np.ndarray) -> np.ndarray:
-    """A unit quaternion (w, x, y, z) rotating +z onto ``axis`` by the shortest arc."""
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    z = np.array([0.0, 0.0, 1.0])
-    cross, dot = np.cross(z, axis), float(z @ axis)
-    if dot < -1 + 1e-9:
-        return np.array([0.0, 1.0, 0.0, 0.0])  # half turn about x
-    quat = np.array([1.0 + dot, *cross])
-    return quat / np.linalg.norm(quat)
 
 
 class PartObject(MujocoGeneratedObject):
@@ -122,7 +112,7 @@ class PartObject(MujocoGeneratedObject):
                 new_site(
                     name=f"magnet{k}",
                     pos=magnet.position,
-                    quat=array_to_string(quat_wxyz_from_z_axis(np.asarray(magnet.axis))),
+                    quat=array_to_string(rotations.quat_from_z_axis(magnet.axis)),
                     size=(0.006, 0.002),
                     type="cylinder",
                     rgba=MAGNET_RGBA[magnet.polarity],

@@ -20,6 +20,7 @@ import numpy as np
 import rerun as rr
 
 from ..errors import InputError
+from ..rotations import xyzw_from_wxyz
 
 #: robosuite's visual geoms.
 VISUAL_GROUP = 1
@@ -32,7 +33,6 @@ PLANE_HALF_THICKNESS = 0.0005
 FLUSH_FRAMES = 100
 
 _GEOM = mujoco.mjtGeom
-_XYZW = [1, 2, 3, 0]
 
 
 def entity_name(name: str) -> str:
@@ -54,11 +54,6 @@ def visual_geoms(model: mujoco.MjModel, *, group: int = VISUAL_GROUP, skip: Sequ
     return np.array(
         [g for g in geoms if not any(word in geom_name(model, int(g)) for word in skip)], dtype=int
     )
-
-
-def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """MuJoCo quaternions are (w, x, y, z); rerun's are (x, y, z, w)."""
-    return np.asarray(quat_wxyz, dtype=np.float64)[..., _XYZW]
 
 
 def _rgba(model: mujoco.MjModel, geom: int) -> np.ndarray:
@@ -219,7 +214,7 @@ class SceneStream:
                 path,
                 rr.Transform3D(
                     translation=model.geom_pos[geom],
-                    quaternion=rr.Quaternion(xyzw=_xyzw(model.geom_quat[geom])),
+                    quaternion=rr.Quaternion(xyzw=xyzw_from_wxyz(model.geom_quat[geom])),
                 ),
                 shape,
                 static=True,
@@ -232,7 +227,7 @@ class SceneStream:
     @staticmethod
     def _transform(data: mujoco.MjData, body: int) -> rr.Transform3D:
         return rr.Transform3D(
-            translation=data.xpos[body], quaternion=rr.Quaternion(xyzw=_xyzw(data.xquat[body]))
+            translation=data.xpos[body], quaternion=rr.Quaternion(xyzw=xyzw_from_wxyz(data.xquat[body]))
         )
 
     def record(self, data: mujoco.MjData, times: dict[str, float | int]) -> None:
@@ -247,7 +242,7 @@ class SceneStream:
         for name, value in times.items():
             self._times.setdefault(name, []).append(value)
         self._positions.append(data.xpos[self.bodies])  # fancy indexing copies
-        self._quats.append(data.xquat[self.bodies][:, _XYZW])
+        self._quats.append(xyzw_from_wxyz(data.xquat[self.bodies]))  # rerun is xyzw
         if len(self._positions) >= self.flush_frames:
             self.flush()
 
