@@ -32,15 +32,21 @@ def _same_rotation(a, b, tol=ROUND_TRIP_TOL) -> bool:
 
 @pytest.mark.parametrize("k", range(N_RANDOM))
 def test_matrix_conversions_match_mujoco(k):
+    """The default arithmetic agrees with MuJoCo's to rounding; ``arithmetic="mujoco"`` is MuJoCo's, bit for bit
+    (up to the w >= 0 cover); Shepperd's agrees too."""
     q = _random_quats()[k]
-    ours = rotations.matrix_from_quat(q)
     theirs = np.zeros(9)
     mujoco.mju_quat2Mat(theirs, q)
-    np.testing.assert_allclose(ours, theirs.reshape(3, 3), atol=ROUND_TRIP_TOL)
-    back = rotations.quat_from_matrix(ours)
+    np.testing.assert_allclose(rotations.matrix_from_quat(q), theirs.reshape(3, 3), atol=ROUND_TRIP_TOL)
+    np.testing.assert_array_equal(rotations.matrix_from_quat(q, arithmetic="mujoco"), theirs.reshape(3, 3))
     mj = np.zeros(4)
     mujoco.mju_mat2Quat(mj, theirs)
-    assert _same_rotation(back, mj) and back[0] >= 0
+    for arithmetic in ("scipy", "mujoco", "shepperd"):
+        back = rotations.quat_from_matrix(theirs.reshape(3, 3), arithmetic=arithmetic)
+        assert _same_rotation(back, mj) and back[0] >= 0, arithmetic
+    np.testing.assert_array_equal(
+        rotations.quat_from_matrix(theirs.reshape(3, 3), arithmetic="mujoco"), mj if mj[0] >= 0 else -mj
+    )
 
 
 def test_round_trips_return_the_canonical_cover():
@@ -169,6 +175,11 @@ def test_a_camera_looks_at_its_target_with_its_minus_z_axis():
         (lambda: rotations.look_at([1.0, 2.0, 3.0], [1.0, 2.0, 3.0]), "its own position"),
         (lambda: rotations.xyzw_from_wxyz(np.zeros((2, 3))), "4 components"),
         (lambda: rotations.quat_from_rotation(np.eye(3)), "single scipy Rotation"),
+        (lambda: rotations.quat_from_matrix(np.eye(3), arithmetic="numpy"), "arithmetic must be one of"),
+        (
+            lambda: rotations.matrix_from_quat([1, 0, 0, 0], arithmetic="shepperd"),
+            "arithmetic must be one of",
+        ),
         (lambda: rotations.quat_from_rotation(Rotation.random(3, random_state=0)), "single scipy Rotation"),
     ],
 )

@@ -16,9 +16,23 @@ Conventions
 
 Bad input (a wrong shape, NaN or infinity, a zero quaternion or axis, a matrix that is not a rotation) raises
 :class:`toolmacgyver.errors.InputError` naming the argument and the value.
+
+Arithmetic
+----------
+Matrix <-> quaternion conversions round in one of three ways, which agree to 2.2e-16 (:data:`Arithmetic`):
+``"scipy"`` (the default: scipy's, also what :class:`toolmacgyver.control.Pose` has always used), ``"mujoco"``
+(``mju_mat2Quat`` / ``mju_quat2Mat``, reproduced bit for bit) and ``"shepperd"`` (Shepperd's method, as the
+scenario's start poses had it). The cameras, the grasp planner's part meshes and the part start poses keep the
+arithmetic they had, because a seeded build amplifies a last-bit change there: with the default in all three
+places, the spoon's first e_const goes from 14.27 to 11.52 and the hammer's B0-D0 peak load from 7.10 N to
+7.28 N (seed 0, Panda; the perception's RANSAC and fits, and the contacts). Moving them to the default is a
+change of results: re-measure the seeded figures with it.
 """
 
 from __future__ import annotations
+
+import math
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,6 +44,10 @@ from .errors import InputError
 ZERO_NORM = 1e-9
 #: A matrix whose determinant is farther than this from 1 is not a rotation.
 DET_TOL = 1e-3
+#: How a matrix <-> quaternion conversion rounds (see the module docstring).
+Arithmetic = Literal["scipy", "mujoco", "shepperd"]
+#: mjMINVAL: MuJoCo leaves a quaternion within this of unit length as it is.
+_MJ_MINVAL = 1e-15
 
 __all__ = [
     "align_vectors",
@@ -125,19 +143,101 @@ def multiply(a_wxyz: ArrayLike, b_wxyz: ArrayLike) -> np.ndarray:
 # -- matrices ----------------------------------------------------------------------------------------------
 
 
-def matrix_from_quat(quat_wxyz: ArrayLike) -> np.ndarray:
-    """The rotation matrix (3, 3) of a quaternion (4,) (w, x, y, z), normalised first."""
-    return rotation_from_quat(quat_wxyz).as_matrix()
+def _check_arithmetic(arithmetic: str, allowed: tuple[str, ...]) -> None:
+    if arithmetic not in allowed:
+        raise InputError(f"arithmetic must be one of {', '.join(map(repr, allowed))}, got {arithmetic!r}")
 
 
-def quat_from_matrix(matrix: ArrayLike) -> np.ndarray:
+def matrix_from_quat(quat_wxyz: ArrayLike, *, arithmetic: Arithmetic = "scipy") -> np.ndarray:
+    """The rotation matrix (3, 3) of a quaternion (4,) (w, x, y, z): normalised first (``"scipy"``), or taken
+    as it is, as MuJoCo's ``mju_quat2Mat`` does (``"mujoco"``, for a unit quaternion MuJoCo gave)."""
+    _check_arithmetic(arithmetic, ("scipy", "mujoco"))
+    if arithmetic == "scipy":
+        return rotation_from_quat(quat_wxyz).as_matrix()
+    w, x, y, z = (float(v) for v in _nonzero(quat_wxyz, 4, "quat_wxyz"))
+    if (w, x, y, z) == (1.0, 0.0, 0.0, 0.0):
+        return np.eye(3)
+    ww, wx, wy, wz = w * w, w * x, w * y, w * z
+    xx, xy, xz, yy, yz, zz = x * x, x * y, x * z, y * y, y * z, z * z
+    return np.array(
+        [
+            [ww + xx - yy - zz, 2 * (xy - wz), 2 * (xz + wy)],
+            [2 * (xy + wz), ww - xx + yy - zz, 2 * (yz - wx)],
+            [2 * (xz - wy), 2 * (yz + wx), ww - xx - yy + zz],
+        ]
+    )
+
+
+def quat_from_matrix(matrix: ArrayLike, *, arithmetic: Arithmetic = "scipy") -> np.ndarray:
     """The unit quaternion (4,) (w, x, y, z), w >= 0, of a rotation matrix (3, 3) (det 1 within
-    :data:`DET_TOL`; a slightly non-orthogonal one is taken to its nearest rotation)."""
+    :data:`DET_TOL`; with ``"scipy"`` a slightly non-orthogonal one is taken to its nearest rotation)."""
+    _check_arithmetic(arithmetic, ("scipy", "mujoco", "shepperd"))
     m = _array(matrix, (3, 3), "rotation matrix")
     det = float(np.linalg.det(m))
     if abs(det - 1.0) > DET_TOL:
         raise InputError(f"rotation must be a proper rotation (det 1), got det {det:.4f}")
+    if arithmetic == "mujoco":
+        return _canonical(_quat_from_matrix_mujoco(m))
+    if arithmetic == "shepperd":
+        return _canonical(_quat_from_matrix_shepperd(m))
     return quat_from_rotation(Rotation.from_matrix(m))
+
+
+def _quat_from_matrix_mujoco(m: np.ndarray) -> np.ndarray:
+    """``mju_mat2Quat``, operation for operation: from the largest component, then ``mju_normalize4``."""
+    r = [float(v) for v in m.reshape(9)]
+    q = [0.0, 0.0, 0.0, 0.0]
+    if r[0] + r[4] + r[8] > 0:
+        q[0] = 0.5 * math.sqrt(1 + r[0] + r[4] + r[8])
+        q[1], q[2], q[3] = (
+            0.25 * (r[7] - r[5]) / q[0],
+            0.25 * (r[2] - r[6]) / q[0],
+            0.25 * (r[3] - r[1]) / q[0],
+        )
+    elif r[0] > r[4] and r[0] > r[8]:
+        q[1] = 0.5 * math.sqrt(1 + r[0] - r[4] - r[8])
+        q[0], q[2], q[3] = (
+            0.25 * (r[7] - r[5]) / q[1],
+            0.25 * (r[1] + r[3]) / q[1],
+            0.25 * (r[2] + r[6]) / q[1],
+        )
+    elif r[4] > r[8]:
+        q[2] = 0.5 * math.sqrt(1 - r[0] + r[4] - r[8])
+        q[0], q[1], q[3] = (
+            0.25 * (r[2] - r[6]) / q[2],
+            0.25 * (r[1] + r[3]) / q[2],
+            0.25 * (r[5] + r[7]) / q[2],
+        )
+    else:
+        q[3] = 0.5 * math.sqrt(1 - r[0] - r[4] + r[8])
+        q[0], q[1], q[2] = (
+            0.25 * (r[3] - r[1]) / q[3],
+            0.25 * (r[2] + r[6]) / q[3],
+            0.25 * (r[5] + r[7]) / q[3],
+        )
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if abs(norm - 1) > _MJ_MINVAL:
+        q = [v / norm for v in q]
+    return np.array(q)
+
+
+def _quat_from_matrix_shepperd(m: np.ndarray) -> np.ndarray:
+    """Shepperd's method: from the trace when it is positive, else from the largest diagonal entry."""
+    trace = np.trace(m)
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 1e-12))
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    quat = np.asarray(q)
+    return quat / np.linalg.norm(quat)
 
 
 # -- axis and angle ----------------------------------------------------------------------------------------
@@ -265,4 +365,5 @@ def look_at(position: ArrayLike, target: ArrayLike, up_hint: ArrayLike = (0.0, 0
     right = np.cross(forward, up)
     right /= np.linalg.norm(right)
     true_up = np.cross(right, forward)
-    return quat_from_matrix(np.column_stack([right, true_up, -forward]))
+    # MuJoCo's arithmetic, as the scenes' cameras have always had it (see the module docstring)
+    return quat_from_matrix(np.column_stack([right, true_up, -forward]), arithmetic="mujoco")

@@ -148,7 +148,7 @@ def part_world_mesh(env: ToolEnv, part_id: str) -> trimesh.Trimesh:
         raise InputError(f"unknown part {part_id!r}; the scene has: {', '.join(env.parts)}")
     position, quat = env.part_pose(part_id)
     transform = np.eye(4)
-    transform[:3, :3], transform[:3, 3] = rotations.matrix_from_quat(quat), position
+    transform[:3, :3], transform[:3, 3] = rotations.matrix_from_quat(quat, arithmetic="mujoco"), position
     mesh = env.parts[part_id].mesh.copy()
     mesh.apply_transform(transform)
     return mesh

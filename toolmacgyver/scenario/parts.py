@@ -306,7 +306,10 @@ class PartSpec:
         top = np.asarray(table_top, dtype=float)
         z = top[2] + self.rest_height(yaw, mesh_bounds)
         position = np.array([top[0] + x, top[1] + y, z])
-        return position, rotations.quat_from_matrix(self.placement.rotation(yaw))
+        return position, rotations.quat_from_matrix(
+            self.placement.rotation(yaw),
+            arithmetic="shepperd",  # bit for bit the start poses of the seeded builds
+        )
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"id": self.id, "geometry": self.geometry}

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .. import rotations
 from ..errors import InputError
@@ -95,8 +96,8 @@ def make_object(
     """
     if kind not in OBJECT_KINDS:
         raise InputError(f"kind must be one of {OBJECT_KINDS}, got {kind!r}")
-    turn = rotations.quat_from_yaw(yaw)
-    lie = rotations.quat_from_axis_angle((0.0, 1.0, 0.0), np.pi / 2)  # long axis from z to x
+    turn = Rotation.from_euler("z", yaw)
+    lie = Rotation.from_euler("y", np.pi / 2)  # long axis from z to x
     s = [float(v) for v in size]
     if kind in ("box", "bar"):
         geom, dims, z, rotation, radius = "box", (s[0], s[1], s[2]), s[2], turn, float(np.hypot(s[0], s[1]))
@@ -110,21 +111,21 @@ def make_object(
             "cylinder",
             (s[0], s[1], 0.0),
             s[0],
-            rotations.multiply(turn, lie),
+            turn * lie,
             float(np.hypot(*s[:2])),
         )
     elif kind == "capsule":
-        geom, dims, z, rotation, radius = (
-            "capsule",
-            (s[0], s[1], 0.0),
-            s[0],
-            rotations.multiply(turn, lie),
-            s[0] + s[1],
-        )
+        geom, dims, z, rotation, radius = "capsule", (s[0], s[1], 0.0), s[0], turn * lie, s[0] + s[1]
     else:
         geom, dims, z, rotation, radius = "ellipsoid", (s[0], s[1], s[2]), s[2], turn, max(s[0], s[1])
     return TabletopObject(
-        name, kind, geom, dims, (x, y, TABLE_TOP + z), tuple(float(q) for q in rotation), radius
+        name,
+        kind,
+        geom,
+        dims,
+        (x, y, TABLE_TOP + z),
+        tuple(float(q) for q in rotations.quat_from_rotation(rotation)),
+        radius,
     )
 
 
