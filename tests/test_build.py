@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from toolmacgyver.build import BuildOptions, reference_components, run_build
+from toolmacgyver.control import Status
 from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import load_scenario
 
@@ -126,10 +127,12 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
 
     def fake_attempt(env, spec, candidate, *, index, **_):
         construction = candidate.construction
-        reason = (
-            "pick: grasp failed: too wide" if construction.parts[0] == "B" else "attach: timeout: no magnets"
+        status, stage = (
+            (Status.GRASP_FAILED, "pick") if construction.parts[0] == "B" else (Status.TIMEOUT, "attach")
         )
-        return Attempt.of(construction, candidate.rank, candidate.plan, index, reason=reason)
+        return Attempt.of(
+            construction, candidate.rank, candidate.plan, index, reason="-", status=status, stage=stage
+        )
 
     monkeypatch.setattr(loop, "run_attempt", fake_attempt)
     monkeypatch.setattr(
@@ -165,18 +168,29 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
         construction, handle = candidate.construction, candidate.construction.parts[0]
         if handle in "BC" and candidate.plan == 0:
             return None, None  # the first place of B's and C's constructions is within reach
-        reason = (
-            "plan: grasp failed: too wide" if handle == "A" else "plan: unreachable: from none of 9 grasps"
-        )
+        status = Status.GRASP_FAILED if handle == "A" else Status.UNREACHABLE
         return None, Attempt.of(
-            construction, candidate.rank, candidate.plan, index, reason=reason, physical=False
+            construction,
+            candidate.rank,
+            candidate.plan,
+            index,
+            reason=status.message("-"),
+            status=status,
+            stage="plan",
+            physical=False,
         )
 
     def fake_attempt(env, spec, candidate, *, index, **_):
         construction = candidate.construction
         built.append((tuple(construction.parts), candidate.plan))
         return Attempt.of(
-            construction, candidate.rank, candidate.plan, index, reason="attach: timeout: no engagement"
+            construction,
+            candidate.rank,
+            candidate.plan,
+            index,
+            reason="attach: timeout: no engagement",
+            status=Status.TIMEOUT,
+            stage="attach",
         )
 
     monkeypatch.setattr(loop, "plan_attempt", fake_plan)
@@ -188,11 +202,12 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     # the places that were planned out, so every construction is looked at
     assert len(report.attempts) == 6 == len(built)
     assert sorted(built) == sorted((c, 0) for c in {c for c, _ in built}) and len({c for c, _ in built}) == 6
-    assert report.planning and all(not p.physical and p.reason.startswith("plan: ") for p in report.planning)
+    assert report.planning and all(not p.physical and p.stage == "plan" for p in report.planning)
     held_by_a = [p for p in report.planning if p.construction[0] == "A"]
     assert len({p.construction for p in held_by_a}) == len(held_by_a)  # one refusal per construction
     lines = [json.loads(line) for line in (tmp_path / "attempts.jsonl").read_text().splitlines()]
     assert [line["physical"] for line in lines].count(False) == len(report.planning)
+    assert {line["status"] for line in lines} == {"timeout", "grasp failed", "unreachable"}
     assert len(lines) == len(report.attempts) + len(report.planning)
 
 
@@ -257,13 +272,16 @@ def test_a_bounded_build_really_builds_and_logs_each_attempt(tmp_path):
         "attempt 1: attach",
     ]
     assert all(seconds >= 0 for _, seconds, _ in stages)
-    assert stages[-1][2] == ("ok" if report.success else report.attempts[0].reason.split(": ", 1)[1])
+    first = report.attempts[0]
+    assert report.success or stages[-1][0] == f"attempt 1: {first.stage}"
+    assert first.reason == ("ok" if report.success else f"{first.stage}: {stages[-1][2]}")
     lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
     assert len(lines) == 1
     record = json.loads(lines[0])
     assert record["construction"] == list(report.ranking[0].parts)
     assert record["stages"] and record["stages"][0]["stage"] == "pick"  # the arm starts with the grasp part
     assert isinstance(record["success"], bool) and record["reason"]
+    assert record["status"] == first.status.value and all("status" in s for s in record["stages"])
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["attempts"][0]["construction"] == record["construction"]
     assert summary["configurations"] == report.ranking.n_configurations
@@ -334,7 +352,8 @@ def test_the_hammer_reproduces_the_paper(tmp_path, robot):
     assert tried == [(("B", "C"), False), (("B", "D"), True)], [
         (a.construction, a.reason) for a in report.attempts
     ]
-    assert report.attempts[0].reason.startswith("strike: broke"), report.attempts[0].reason
+    first = report.attempts[0]
+    assert (first.stage, first.status) == ("strike", Status.BROKE), first.reason
     broke = [e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke"]
     assert broke and broke[0]["load"] > 10.0  # above the magnets' 10 N rating
     assert not any(e["kind"] == "broke" for e in report.attempts[1].events if e["source"] == "magnet")
@@ -349,7 +368,7 @@ def test_the_spatula_reproduces_the_paper(tmp_path, robot):
     assert constructions[0] == ("B", "D") and constructions[-1] == ("C", "D"), constructions
     assert report.success and report.constructions_tried == 2
     first = [a for a in report.attempts if a.construction == ("B", "D")]
-    assert any("like poles" in a.reason for a in first), [a.reason for a in first]
+    assert any(a.status is Status.REFUSED for a in first), [a.reason for a in first]
 
 
 @pytest.mark.slow

@@ -107,9 +107,9 @@ class PadFixture(Fixture):
 
 
 def _press(env, handle_part, *, arm=None):
-    from toolmacgyver.control import MotionResult
+    from toolmacgyver.control import MotionResult, Status
 
-    return MotionResult(False, "missed: a test motion that does nothing")
+    return MotionResult(Status.MISSED, "a test motion that does nothing")
 
 
 def _pad_task(**changes) -> ToolTask:
@@ -189,7 +189,7 @@ def test_a_new_task_is_one_registration_away_from_a_robosuite_env(registry, tmp_
         _, reward, _, info = env.step(np.zeros(env.action_dim))
         assert env.tool_task.name == "press_pad" and env.sim.model.body("fixture_pad") is not None
         assert reward == 0.0 and info["success"] is False
-        assert env.tool_task.run_test(env, "B").reason.startswith("missed")
+        assert env.tool_task.run_test(env, "B").status.value == "missed"
     finally:
         env.close()
 

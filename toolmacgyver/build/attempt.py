@@ -96,7 +96,9 @@ def plan_attempt(env, candidate: Candidate, *, seed: int, index: int):
             **held.describe(),
             **target.describe(),
         },
-        reason=f"plan: {grasp.reason}",
+        reason=f"plan: {grasp.message}",
+        status=grasp.status,
+        stage="plan",
         seconds={"plan": round(time.perf_counter() - started, 3)},
         physical=False,
     )
@@ -124,7 +126,7 @@ def run_attempt(
     NotSupportedError
         The place has joints no primitive can make (:func:`check_buildable`), before anything moves.
     """
-    from ..control import Arm, attach, pick
+    from ..control import Arm, Status, attach, pick
 
     check_buildable(candidate.place)
     started = time.perf_counter()
@@ -159,7 +161,7 @@ def run_attempt(
         attempt.success = stage(spec.task, env.tool_task.run_test(env, handle, arm=arm))
         attempt.seconds["test"] = round(time.perf_counter() - clock, 3)
         if attempt.success:
-            attempt.reason = "ok"
+            attempt.status, attempt.reason = Status.OK, "ok"
     attempt.seconds["total"] = round(time.perf_counter() - started, 3)
     return attempt
 
@@ -197,7 +199,7 @@ class _Stages:
             self.on_stage(
                 f"attempt {attempt.index + 1}: {name}",
                 now - self.last,
-                result.reason if not result.ok else "ok",
+                result.message,
             )
         self.last = now
         details = dict(result.details)
@@ -205,6 +207,7 @@ class _Stages:
             {
                 "stage": name,
                 "ok": result.ok,
+                "status": result.status.value,
                 "reason": result.reason,
                 "steps": result.steps,
                 "sim_time": round(result.sim_time, 3),
@@ -216,5 +219,5 @@ class _Stages:
         for pair, load in details.get("peak_loads", {}).items():
             attempt.peak_loads[str(pair)] = max(attempt.peak_loads.get(str(pair), 0.0), float(load))
         if not result.ok:
-            attempt.reason = f"{name}: {result.reason}"
+            attempt.status, attempt.stage, attempt.reason = result.status, name, f"{name}: {result.message}"
         return result.ok

@@ -165,6 +165,8 @@ class _Run:
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,
         its pick fails, its grasp part cannot be held, or the budget is spent."""
+        from ..control.motions import Status
+
         hooks, seed = self.hooks, self.options.seed
         for plan_index, place in enumerate(places(self.seen, construction, self.options.attachments)):
             if len(self.attempts) >= limit:
@@ -176,7 +178,7 @@ class _Run:
                 self.log.append(refusal)
                 if hooks.on_planning is not None:
                     hooks.on_planning(refusal)
-                if refusal.reason.startswith("plan: grasp failed"):
+                if refusal.status is Status.GRASP_FAILED:
                     break  # the part cannot be held: no place of this construction can be built
                 continue
             if hooks.on_attempt_start is not None:
@@ -194,5 +196,5 @@ class _Run:
             self.attempts.append(attempt)
             if hooks.on_attempt is not None:
                 hooks.on_attempt(attempt)
-            if attempt.success or attempt.reason.startswith("pick:"):
+            if attempt.success or attempt.stage == "pick":
                 break  # a pick does not depend on the place: the other places would fail the same way

@@ -55,8 +55,8 @@ class AttachPoint:
         point (unknown attachments) as it is."""
         if not isinstance(self.point, int | np.integer):
             return self
-        data = env.sim.data._data
-        site = env.sim.model._model.site(env.parts[self.part].magnet_sites[int(self.point)]).id
+        data = env.mj_data
+        site = env.mj_model.site(env.parts[self.part].magnet_sites[int(self.point)]).id
         return AttachPoint(
             self.part, data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3)[:, 2].copy(), self.role
         )

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .._json import json_float, jsonable
 from .options import AttachmentMode
+
+if TYPE_CHECKING:
+    from ..control.motions import Status
 
 
 @dataclass
@@ -16,7 +19,12 @@ class Attempt:
 
     ``physical`` is False for a construction the planner found it could not build from where the parts lie
     (no grasp, or no grasp from which the attachment is within reach): nothing moved, and it does not count
-    against the attempt budget (``reason`` starts with ``"plan: "``).
+    against the attempt budget (``stage`` is ``"plan"``).
+
+    ``status`` is the :class:`toolmacgyver.control.Status` of the stage that failed (``OK`` on success, None
+    until the attempt ends) and ``stage`` its name (``"pick"``, ``"attach"``, the test's, ``"plan"``; ``""`` on
+    success): code branches on those. ``reason`` is for people: ``"<stage>: <status>: <why>"``
+    (``"pick: grasp failed: part A is 8.0 cm wide ..."``), or ``"ok"``.
     """
 
     index: int
@@ -27,6 +35,8 @@ class Attempt:
     attachment: dict[str, Any]
     success: bool
     reason: str
+    status: Status | None = None
+    stage: str = ""
     stages: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     peak_loads: dict[str, float] = field(default_factory=dict)
@@ -96,13 +106,21 @@ class BuildReport:
                         "rank": a.rank,
                         "plan": a.plan,
                         "success": a.success,
+                        "status": a.status,
+                        "stage": a.stage,
                         "reason": a.reason,
                         "seconds": a.seconds,
                     }
                     for a in self.attempts
                 ],
                 "planning_failures": [
-                    {"construction": list(p.construction), "rank": p.rank, "plan": p.plan, "reason": p.reason}
+                    {
+                        "construction": list(p.construction),
+                        "rank": p.rank,
+                        "plan": p.plan,
+                        "status": p.status,
+                        "reason": p.reason,
+                    }
                     for p in self.planning
                 ],
                 "constructions_tried": self.constructions_tried,

@@ -104,7 +104,7 @@ def known_attachments(env) -> dict[str, list]:
     """
     from ..planner import Attachment
 
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     attachments: dict[str, list] = {}
     for pid, part in env.parts.items():
         entries = []

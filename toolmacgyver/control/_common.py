@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from .motions import Arm, MotionResult
 from .pose import Pose
 
@@ -13,16 +14,28 @@ from .pose import Pose
 SLOW_SPEED = 0.06
 
 
-def _arm(env, arm: Arm | None) -> Arm:
+def _arm(env: ToolEnv, arm: Arm | None) -> Arm:
     return arm if arm is not None else Arm(env)
 
 
 def _stage(record, name: str, result: MotionResult, stages: list) -> MotionResult | None:
-    """Append a stage; on failure, the primitive's failed result (the stage's reason, prefixed)."""
-    stages.append({"stage": name, "ok": result.ok, "reason": result.reason, "steps": result.steps})
+    """Append a stage; on failure, the primitive's failed result (the stage's status, its reason followed by
+    ``(during <name>)``)."""
+    stages.append(_stage_entry(name, result))
     if result.ok:
         return None
-    return record.result(False, f"{result.reason} (during {name})", stages=stages, **dict(result.details))
+    return record.failure_of(result, f"during {name}", stages=stages, **dict(result.details))
+
+
+def _stage_entry(name: str, result: MotionResult) -> dict:
+    """A stage of a primitive as its ``details["stages"]`` list holds it."""
+    return {
+        "stage": name,
+        "ok": result.ok,
+        "status": result.status.value,
+        "reason": result.reason,
+        "steps": result.steps,
+    }
 
 
 def _unit(vector: ArrayLike, what: str) -> np.ndarray:
@@ -39,7 +52,7 @@ def _point(value: ArrayLike, what: str) -> np.ndarray:
     return p
 
 
-def _part_pose(env, part_id: str) -> Pose:
+def _part_pose(env: ToolEnv, part_id: str) -> Pose:
     position, quat = env.part_pose(part_id)
     return Pose(position, quat)
 

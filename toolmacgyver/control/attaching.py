@@ -7,10 +7,12 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import rotations
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _unit
 from .grasping import GraspPlan, part_world_mesh, plan_grasp
-from .motions import CLOSE, Arm, MotionResult, move_to
+from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .pose import Pose
 
 #: The held magnet starts its final approach this far [m] out along the target's axis.
@@ -41,7 +43,7 @@ GRASP_STATIONS = (0.0, -0.35, 0.35, -0.7, 0.7)
 SAME_GRASP_TOL = 1e-3
 
 
-def held_attachment(env, part_id: str, point: int | ArrayLike, axis: ArrayLike | None = None):
+def held_attachment(env: ToolEnv, part_id: str, point: int | ArrayLike, axis: ArrayLike | None = None):
     """(point (3,), outward axis (3,)) in the frame of ``part_id``: magnet ``point`` (an index) or a given point."""
     spec = env.parts[part_id].spec
     if isinstance(point, int | np.integer):
@@ -55,7 +57,7 @@ def held_attachment(env, part_id: str, point: int | ArrayLike, axis: ArrayLike |
 
 
 def attach(
-    env,
+    env: ToolEnv,
     held_part: str,
     held_point: int | ArrayLike,
     target_part: str,
@@ -91,8 +93,8 @@ def attach(
     -------
     MotionResult
         ``ok`` when a magnet pair between the two parts engaged (``details["pair"]``, ``details["magnets"]``);
-        otherwise ``"refused: like poles ..."``, ``"timeout: ..."``, ``"unreachable: ..."`` or
-        ``"grasp failed: ..."`` (the part is not in the hand). With the table in the way, the held point is
+        otherwise status ``REFUSED`` (like poles), ``TIMEOUT``, ``UNREACHABLE``, ``BROKE`` (the joint let go
+        while seating) or ``GRASP_FAILED`` (the part is not in the hand). With the table in the way, the held point is
         raised until the part clears the table (``details["raised"]`` [m]); capture works within the magnets'
         capture distance.
     """
@@ -106,9 +108,9 @@ def attach(
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
     goal_point, goal_axis = _point(target_point, "target_point"), _unit(target_axis, "target_axis")
     if arm.held != held_part:
-        return record.result(False, f"grasp failed: part {held_part} is not in the hand (holding {arm.held})")
+        return record.result(Status.GRASP_FAILED, f"part {held_part} is not in the hand (holding {arm.held})")
     if _engaged_between(env, held_part, target_part):
-        return record.result(True, "ok", already=True, **_engagement_details(env, held_part, target_part))
+        return record.result(Status.OK, already=True, **_engagement_details(env, held_part, target_part))
 
     world_from_site, world_from_part = arm.site_pose, _part_pose(env, held_part)
     site_from_part = world_from_site.inverse().compose(world_from_part)
@@ -117,8 +119,8 @@ def attach(
     )
     if plan is None:
         return record.result(
-            False,
-            f"unreachable: no grasp-preserving pose puts part {held_part}'s attachment "
+            Status.UNREACHABLE,
+            f"no grasp-preserving pose puts part {held_part}'s attachment "
             f"point {standoff * 100:.0f} cm off the target on part {target_part}",
         )
     part_at_standoff, raised = plan
@@ -165,39 +167,38 @@ def attach(
         if engaged_at is not None and (fraction >= standoff / travel or k - engaged_at > steps):
             for _ in range(SEAT_STEPS):  # let the weld settle before anyone moves
                 arm.step(arm.commanded_pose, CLOSE)
-            stages.append({"stage": "approach", "ok": True, "reason": "ok", "steps": k + 1})
+            stages.append({"stage": "approach", "ok": True, "status": "ok", "reason": "ok", "steps": k + 1})
             if not _engaged_between(env, held_part, target_part):
                 return record.result(
-                    False,
-                    f"broke: the joint of {held_part} and {target_part} let go while seating",
+                    Status.BROKE,
+                    f"the joint of {held_part} and {target_part} let go while seating",
                     stages=stages,
                     raised=raised,
                 )
             return record.result(
-                True, stages=stages, raised=raised, **_engagement_details(env, held_part, target_part)
+                Status.OK, stages=stages, raised=raised, **_engagement_details(env, held_part, target_part)
             )
         if outcome == "refused":
             back = arm.commanded_pose.translated(standoff * goal_axis)
             move_to(env, back, gripper=CLOSE, arm=arm)
             return record.result(
-                False,
-                f"refused: like poles of parts {held_part} and {target_part} repel",
+                Status.REFUSED,
+                f"like poles of parts {held_part} and {target_part} repel",
                 stages=stages,
                 raised=raised,
             )
         if arm.held != held_part:
             return record.result(
-                False,
-                f"grasp failed: part {held_part} slipped out of the hand during the approach",
+                Status.GRASP_FAILED,
+                f"part {held_part} slipped out of the hand during the approach",
                 stages=stages,
             )
     gap = _closest_magnets(env, held_part, target_part)
     back = arm.commanded_pose.translated(standoff * goal_axis)
     move_to(env, back, gripper=CLOSE, arm=arm)
     return record.result(
-        False,
-        f"timeout: no magnets of {held_part} and {target_part} engaged; closest pair "
-        f"{gap * 100:.1f} cm apart",
+        Status.TIMEOUT,
+        f"no magnets of {held_part} and {target_part} engaged; closest pair {gap * 100:.1f} cm apart",
         stages=stages,
         raised=raised,
         closest_magnets=gap,
@@ -209,7 +210,7 @@ class _HeldPointServo:
     length sags in the hand (the grasp weld and the joint servos are stiff, not rigid), by millimetres,
     which is as much as the magnets' capture distance allows."""
 
-    def __init__(self, env, part_id: str, point_part: np.ndarray):
+    def __init__(self, env: ToolEnv, part_id: str, point_part: np.ndarray):
         self.env, self.part_id, self.point_part = env, part_id, point_part
         self.offset = np.zeros(3)
         self.error = np.inf
@@ -230,7 +231,7 @@ class _HeldPointServo:
 
 
 def plan_pick_for_attach(
-    env,
+    env: ToolEnv,
     held_part: str,
     held_point: int | ArrayLike,
     target_point: ArrayLike,
@@ -250,8 +251,8 @@ def plan_pick_for_attach(
     Returns
     -------
     GraspPlan
-        ``ok`` with the feasible options; else ``ok=False`` with the grasp planner's reason (the part cannot
-        be held) or ``"unreachable: ..."`` (it can, but from no grasp is the attachment within reach).
+        ``ok`` with the feasible options; else the grasp planner's failure (``GRASP_FAILED``: the part cannot
+        be held) or ``UNREACHABLE`` (it can, but from no grasp is the attachment within reach).
     """
     arm = _arm(env, arm)
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
@@ -282,11 +283,13 @@ def plan_pick_for_attach(
             ):
                 feasible.append((pose, approach))
         if feasible:
-            return GraspPlan(held_part, True, "ok", tuple(feasible), width=first.width, height=first.height)
+            return GraspPlan(
+                held_part, Status.OK, "ok", tuple(feasible), width=first.width, height=first.height
+            )
     return GraspPlan(
         held_part,
-        False,
-        f"unreachable: from none of {len(seen)} grasps of part {held_part} can the arm bring its attachment "
+        Status.UNREACHABLE,
+        f"from none of {len(seen)} grasps of part {held_part} can the arm bring its attachment "
         f"point {standoff * 100:.0f} cm off the target",
         width=first.width,
         height=first.height,
@@ -298,7 +301,7 @@ def _site_for(world_from_part: Pose, site_from_part: Pose) -> Pose:
 
 
 def _plan_attach_pose(
-    env, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
+    env: ToolEnv, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
 ):
     """A reachable pose of the held part with its attachment point ``standoff`` out along ``goal_axis``,
     its axis along ``-goal_axis``, twisted about it so the gripper stays as upright as it can; the part is
@@ -311,7 +314,7 @@ def _plan_attach_pose(
     vertices = np.asarray(env.parts[held_part].mesh.vertices)
     candidates = []
     for twist in TWIST_STEPS_DEG:
-        rotation = _axis_rotation(goal_axis, np.radians(twist)) @ align @ current.rotation
+        rotation = rotations.matrix_from_axis_angle(goal_axis, np.radians(twist)) @ align @ current.rotation
         origin = goal_point + standoff * goal_axis - rotation @ point_part
         lowest = float((vertices @ rotation.T)[:, 2].min() + origin[2])
         raised = max(0.0, table - lowest)
@@ -334,33 +337,27 @@ def _rotation_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     cross, dot = np.cross(u, v), float(u @ v)
     if dot < -1 + 1e-9:
         perpendicular = np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0])
-        return _axis_rotation(perpendicular / np.linalg.norm(perpendicular), np.pi)
+        return rotations.matrix_from_axis_angle(perpendicular / np.linalg.norm(perpendicular), np.pi)
     skew = np.array([[0, -cross[2], cross[1]], [cross[2], 0, -cross[0]], [-cross[1], cross[0], 0]])
     return np.eye(3) + skew + skew @ skew / (1 + dot)
 
 
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
-
-
-def _pairs_between(env, a: str, b: str):
+def _pairs_between(env: ToolEnv, a: str, b: str):
     return [(k, p) for k, p in enumerate(env.magnets.pairs) if {p.a.part, p.b.part} == {a, b}]
 
 
-def _engaged_between(env, a: str, b: str) -> bool:
+def _engaged_between(env: ToolEnv, a: str, b: str) -> bool:
     return any(p.state == "engaged" for _, p in _pairs_between(env, a, b))
 
 
-def _engagement_details(env, a: str, b: str) -> dict:
+def _engagement_details(env: ToolEnv, a: str, b: str) -> dict:
     for k, pair in _pairs_between(env, a, b):
         if pair.state == "engaged":
             return {"pair": k, "magnets": {pair.a.part: pair.a.index, pair.b.part: pair.b.index}}
     return {}
 
 
-def _approach_outcome(env, record, a: str, b: str) -> str | None:
+def _approach_outcome(env: ToolEnv, record, a: str, b: str) -> str | None:
     for event in record.events():
         if (
             event["source"] == "magnet"
@@ -371,11 +368,11 @@ def _approach_outcome(env, record, a: str, b: str) -> str | None:
     return None
 
 
-def _closest_magnets(env, a: str, b: str) -> float:
-    data = env.sim.data._data
+def _closest_magnets(env: ToolEnv, a: str, b: str) -> float:
+    data = env.mj_data
     best = np.inf
     for _, pair in _pairs_between(env, a, b):
-        pa = data.site_xpos[mujoco.mj_name2id(env.sim.model._model, mujoco.mjtObj.mjOBJ_SITE, pair.a.site)]
-        pb = data.site_xpos[mujoco.mj_name2id(env.sim.model._model, mujoco.mjtObj.mjOBJ_SITE, pair.b.site)]
+        pa = data.site_xpos[mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, pair.a.site)]
+        pb = data.site_xpos[mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, pair.b.site)]
         best = min(best, float(np.linalg.norm(pa - pb)))
     return best

@@ -15,7 +15,10 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike
 
+from .. import rotations
 from ..errors import InputError
+from ..sim.boundary import ToolEnv
+from .motions import Status
 from .pose import Pose, frame_from_axes
 
 #: Room left on each side of a part between it and the open fingers [m].
@@ -49,9 +52,9 @@ class GripperGeometry:
     pad_length: float
 
 
-def gripper_geometry(env) -> GripperGeometry:
+def gripper_geometry(env: ToolEnv) -> GripperGeometry:
     """The geometry of the environment's gripper (computed in a scratch ``MjData``, nothing is moved)."""
-    model = env.sim.model._model
+    model = env.mj_model
     gripper = env._gripper_model()
     robot = env.robots[0]
     arm = robot.arms[0]
@@ -103,15 +106,32 @@ def _corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarra
 class GraspPlan:
     """Top-down grasps of ``part``, best first: ``options`` are (grip-site pose, approach pose) pairs that
     close the fingers across the part's narrowest horizontal extent, tilted about the closing axis by the
-    angles of :data:`TILTS_DEG`. ``width`` [m] is the part between the fingers. ``ok`` is False (with a
-    ``reason``) when the part cannot be grasped at all."""
+    angles of :data:`TILTS_DEG`. ``width`` [m] is the part between the fingers. ``status`` is
+    :attr:`Status.GRASP_FAILED` (with a ``reason`` in plain words) when the part cannot be grasped at all,
+    :attr:`Status.UNREACHABLE` when no grasp serves the purpose it was planned for."""
 
     part: str
-    ok: bool
+    status: Status
     reason: str
     options: tuple[tuple[Pose, Pose], ...] = ()
     width: float = 0.0
     height: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, Status):
+            raise InputError(
+                f"a GraspPlan's status must be a toolmacgyver.control.Status, got {self.status!r}"
+            )
+
+    @property
+    def ok(self) -> bool:
+        """Whether there are grasps (``status is Status.OK``)."""
+        return self.status is Status.OK
+
+    @property
+    def message(self) -> str:
+        """``"<status>: <reason>"`` (``"ok"`` when ok), for printing."""
+        return self.status.message(self.reason)
 
     @property
     def pose(self) -> Pose | None:
@@ -122,22 +142,20 @@ class GraspPlan:
         return self.options[0][1] if self.options else None
 
 
-def part_world_mesh(env, part_id: str) -> trimesh.Trimesh:
+def part_world_mesh(env: ToolEnv, part_id: str) -> trimesh.Trimesh:
     """The part's surface mesh in world coordinates at its current pose."""
     if part_id not in env.parts:
         raise InputError(f"unknown part {part_id!r}; the scene has: {', '.join(env.parts)}")
     position, quat = env.part_pose(part_id)
     transform = np.eye(4)
-    rotation = np.zeros(9)
-    mujoco.mju_quat2Mat(rotation, quat)
-    transform[:3, :3], transform[:3, 3] = rotation.reshape(3, 3), position
+    transform[:3, :3], transform[:3, 3] = rotations.matrix_from_quat(quat, arithmetic="mujoco"), position
     mesh = env.parts[part_id].mesh.copy()
     mesh.apply_transform(transform)
     return mesh
 
 
 def plan_grasp(
-    env,
+    env: ToolEnv,
     part_id: str,
     *,
     near: ArrayLike | None = None,
@@ -177,16 +195,16 @@ def plan_grasp(
     if width + 2 * FINGER_CLEARANCE > geometry.open_width:
         return GraspPlan(
             part_id,
-            False,
-            f"grasp failed: part {part_id} is {width * 100:.1f} cm wide across its narrowest "
+            Status.GRASP_FAILED,
+            f"part {part_id} is {width * 100:.1f} cm wide across its narrowest "
             f"horizontal extent; the gripper opens {geometry.open_width * 100:.1f} cm",
             width=width,
         )
     if width < geometry.closed_width:
         return GraspPlan(
             part_id,
-            False,
-            f"grasp failed: part {part_id} is {width * 100:.1f} cm thin; the "
+            Status.GRASP_FAILED,
+            f"part {part_id} is {width * 100:.1f} cm thin; the "
             f"fingers close to {geometry.closed_width * 100:.1f} cm",
             width=width,
         )
@@ -199,24 +217,18 @@ def plan_grasp(
         position = np.array([middle[0], middle[1], z])
         for sign in (1, -1):
             closing = sign * minor
-            approach_axis = _axis_rotation(closing, tilt) @ np.array([0.0, 0.0, -1.0])
+            approach_axis = rotations.matrix_from_axis_angle(closing, tilt) @ np.array([0.0, 0.0, -1.0])
             pose = Pose.from_matrix(position, frame_from_axes(approach_axis, closing))
             back = (top + APPROACH_HEIGHT - z) / max(np.cos(tilt), 0.2)
             options.append((pose, pose.translated(-back * approach_axis)))
     if current is not None:  # of equal tilts, the finger orientation closer to the present one first
         options.sort(key=lambda o: (round(approach_tilt(o[0]), 3), current.distance(o[0])[1]))
-    return GraspPlan(part_id, True, "ok", options=tuple(options), width=width, height=top - bottom)
+    return GraspPlan(part_id, Status.OK, "ok", options=tuple(options), width=width, height=top - bottom)
 
 
 def approach_tilt(pose: Pose) -> float:
     """Angle [rad] between a grip-site pose's approach (z) axis and straight down."""
     return float(np.arccos(np.clip(-pose.rotation[2, 2], -1.0, 1.0)))
-
-
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_rotvec(np.asarray(axis, float) / np.linalg.norm(axis) * angle).as_matrix()
 
 
 def _section(mesh: trimesh.Trimesh, point: np.ndarray, axis: np.ndarray) -> np.ndarray:

@@ -48,8 +48,9 @@ from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import new_element
 from robosuite.utils.observables import Observable, sensor
 
-from .. import tasks
+from .. import rotations, tasks
 from ..errors import InputError
+from . import boundary
 from .fixtures import enable_sleeping
 from .grasp import GraspAssist
 from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
@@ -103,26 +104,6 @@ def _checked_reward_scale(value) -> float | None:
     if not (np.isfinite(value) and value > 0):
         raise InputError(f"reward_scale must be a positive finite number or None (unscaled), got {value!r}")
     return float(value)
-
-
-def look_at_quat_wxyz(position, target, up_hint=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """Orientation (w, x, y, z) of a MuJoCo camera at ``position`` looking at ``target``.
-
-    MuJoCo cameras look along their -z axis with +y up in the image; when the view is vertical the image's up
-    is the world +x axis (away from the robot).
-    """
-    forward = np.asarray(target, float) - np.asarray(position, float)
-    forward /= np.linalg.norm(forward)
-    up = np.asarray(up_hint, float)
-    if abs(forward @ up) > 0.99:
-        up = np.array([1.0, 0.0, 0.0])
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, forward)
-    rotation = np.column_stack([right, true_up, -forward])
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, rotation.ravel())
-    return quat
 
 
 class ToolConstructionEnv(ManipulationEnv):
@@ -225,7 +206,7 @@ class ToolConstructionEnv(ManipulationEnv):
             arena.set_camera(
                 camera_name=camera.name,
                 pos=list(camera.position),
-                quat=list(look_at_quat_wxyz(camera.position, camera.look_at)),
+                quat=list(rotations.look_at(camera.position, camera.look_at)),  # image up: +x when vertical
                 camera_attribs={"fovy": f"{camera.fovy_deg:g}"},
             )
         self.parts = {spec.id: PartObject(spec, source_dir=self._source_dir) for spec in self.scenario.parts}
@@ -285,9 +266,19 @@ class ToolConstructionEnv(ManipulationEnv):
         gripper = self.robots[0].gripper
         return gripper["right"] if isinstance(gripper, dict) else gripper
 
+    @property
+    def mj_model(self) -> mujoco.MjModel:
+        """The raw MuJoCo model of the simulation (a new one after a hard reset)."""
+        return boundary.mj_model(self.sim)
+
+    @property
+    def mj_data(self) -> mujoco.MjData:
+        """The raw MuJoCo data of the simulation."""
+        return boundary.mj_data(self.sim)
+
     def _setup_references(self):
         super()._setup_references()
-        model = self.sim.model._model
+        model = self.mj_model
         self.part_body_ids = {
             pid: self.sim.model.body_name2id(part.root_body) for pid, part in self.parts.items()
         }
@@ -321,11 +312,11 @@ class ToolConstructionEnv(ManipulationEnv):
 
         @sensor(modality=modality)
         def magnet_loads(obs_cache):
-            return self.magnets.loads(self.sim.data._data)
+            return self.magnets.loads(self.mj_data)
 
         @sensor(modality=modality)
         def fixture_state(obs_cache):
-            return np.array(list(self.fixture.measure(self.sim.data._data).values()))
+            return np.array(list(self.fixture.measure(self.mj_data).values()))
 
         @sensor(modality=modality)
         def part_grasped(obs_cache):
@@ -343,8 +334,7 @@ class ToolConstructionEnv(ManipulationEnv):
 
         @sensor(modality=modality)
         def quat(obs_cache):
-            wxyz = self.sim.data.body_xquat[body]
-            return np.array([wxyz[1], wxyz[2], wxyz[3], wxyz[0]])  # robosuite observations are xyzw
+            return rotations.xyzw_from_wxyz(self.sim.data.body_xquat[body])  # robosuite observations are xyzw
 
         pos.__name__, quat.__name__ = f"part_{pid}_pos", f"part_{pid}_quat"
         return [pos, quat]
@@ -353,7 +343,7 @@ class ToolConstructionEnv(ManipulationEnv):
 
     def _reset_internal(self):
         super()._reset_internal()
-        data = self.sim.data._data
+        data = self.mj_data
         self.magnets.reset(data)
         self.grasp_assist.reset(data)
         self._gripper_closing = False
@@ -362,7 +352,7 @@ class ToolConstructionEnv(ManipulationEnv):
             for pid, part in self.parts.items():
                 data.qpos[self._free_qpos(part) : self._free_qpos(part) + 7] = self.sample_part_pose(pid)
         self.fixture.reset(data, self.rng)
-        mujoco.mj_forward(self.sim.model._model, data)
+        mujoco.mj_forward(self.mj_model, data)
 
     def _free_qpos(self, part: PartObject) -> int:
         return int(self.sim.model.get_joint_qpos_addr(part.joints[0])[0])
@@ -378,11 +368,11 @@ class ToolConstructionEnv(ManipulationEnv):
         super()._pre_action(action, policy_step)
         if policy_step and len(action):
             self._gripper_closing = float(action[-1]) > 0  # robosuite grippers: -1 open, +1 close, last
-        self.magnets.before_substep(self.sim.data._data)
+        self.magnets.before_substep(self.mj_data)
 
     def _update_observables(self, force=False):
         if not force:  # called after every physics substep: the constraint forces are valid now
-            model, data = self.sim.model._model, self.sim.data._data
+            model, data = self.mj_model, self.mj_data
             self.magnet_events_this_step.extend(self.magnets.after_substep(model, data))
             self.grasp_assist.update(model, data, self._gripper_closing)
         super()._update_observables(force=force)
@@ -406,7 +396,7 @@ class ToolConstructionEnv(ManipulationEnv):
         """The fixture's check (the task's: nail driven, beans carried ...) with the tool in one piece: no magnet
         joint broke since the reset, even one that snapped back (magnets still touching re-engage at once); a
         task that ``needs_engaged_joint`` also needs a joint engaged, so that a built tool did it."""
-        data = self.sim.data._data
+        data = self.mj_data
         if not (self.fixture.success(data) and self.tool_intact()):
             return False
         return not self.tool_task.needs_engaged_joint or bool(self.magnets.engaged_mask().any())
@@ -432,7 +422,7 @@ class ToolConstructionEnv(ManipulationEnv):
         reward, in the bands of the module docstring's table."""
         if self._check_success():
             return "success", REWARD_SUCCESS
-        data = self.sim.data._data
+        data = self.mj_data
         if self.magnets.engaged_mask().any():
             return "engaged", float(REWARD_ENGAGED + REWARD_PROGRESS * self.task_progress())
         held = self.grasp_assist.held
@@ -455,7 +445,7 @@ class ToolConstructionEnv(ManipulationEnv):
     def task_progress(self) -> float:
         """The fraction in [0, 1] of the fixture's success threshold reached now (the task's fixture says how:
         ``Fixture.progress``)."""
-        return float(np.clip(self.fixture.progress(self.sim.data._data), 0.0, 1.0))
+        return float(np.clip(self.fixture.progress(self.mj_data), 0.0, 1.0))
 
     def reseed(self, seed: int | None) -> None:
         """Draw the next resets' placements from a fresh ``numpy.random.default_rng(seed)``: ``reseed(s)`` then
@@ -475,7 +465,7 @@ class ToolConstructionEnv(ManipulationEnv):
 
         spec = self.camera_spec(camera)
         size = (width or spec.width, height or spec.height)
-        model = self.sim.model._model
+        model = self.mj_model
         key = (spec.name, *size)
         cached = self._cameras.get(key)
         if cached is None or cached.model is not model:
@@ -484,7 +474,7 @@ class ToolConstructionEnv(ManipulationEnv):
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, size[0])
             model.vis.global_.offheight = max(model.vis.global_.offheight, size[1])
             cached = self._cameras[key] = RgbdCamera(model, spec.name, width=size[0], height=size[1])
-        return cached.render(self.sim.data._data)
+        return cached.render(self.mj_data)
 
     def camera_spec(self, camera: str | None = None):
         """The scenario's spec of a camera (default: the overhead one); unknown names list the valid ones."""

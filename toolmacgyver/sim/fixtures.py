@@ -58,7 +58,7 @@ class Fixture:
         raise NotImplementedError
 
     def bind(self, model: mujoco.MjModel, part_bodies: set[int], gripper_geoms: set[int]) -> None:
-        self._model = model
+        self.model = model
         self._part_bodies = part_bodies
         self._gripper_geoms = gripper_geoms
 
@@ -76,7 +76,7 @@ class Fixture:
         raise NotImplementedError
 
     def _id(self, kind, name) -> int:
-        return mujoco.mj_name2id(self._model, kind, name)
+        return mujoco.mj_name2id(self.model, kind, name)
 
 
 def make_fixture(spec) -> Fixture:

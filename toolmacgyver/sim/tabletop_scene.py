@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .. import rotations
 from ..errors import InputError
 
 ObjectKind = Literal["box", "cylinder", "lying_cylinder", "capsule", "ellipsoid", "plate", "bar"]
@@ -117,10 +118,14 @@ def make_object(
         geom, dims, z, rotation, radius = "capsule", (s[0], s[1], 0.0), s[0], turn * lie, s[0] + s[1]
     else:
         geom, dims, z, rotation, radius = "ellipsoid", (s[0], s[1], s[2]), s[2], turn, max(s[0], s[1])
-    quat_xyzw = rotation.as_quat()
-    quat = (quat_xyzw[3], quat_xyzw[0], quat_xyzw[1], quat_xyzw[2])
     return TabletopObject(
-        name, kind, geom, dims, (x, y, TABLE_TOP + z), tuple(float(q) for q in quat), radius
+        name,
+        kind,
+        geom,
+        dims,
+        (x, y, TABLE_TOP + z),
+        tuple(float(q) for q in rotations.quat_from_rotation(rotation)),
+        radius,
     )
 
 

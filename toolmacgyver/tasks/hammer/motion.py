@@ -7,14 +7,24 @@ surfaces are), never which construction it is, so a hammer fails only because th
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from ... import rotations
 from ...control._common import _part_pose
 from ...control._tool import PeakLoads, intact, take_up
 from ...control.grasping import part_world_mesh
-from ...control.motions import CLOSE, REACH_IK_ANGLE_TOL, REACH_IK_TOL, Arm, MotionResult, move_to, waypoints
-from ...control.pose import Pose, wxyz_from_rotation
+from ...control.motions import (
+    CLOSE,
+    REACH_IK_ANGLE_TOL,
+    REACH_IK_TOL,
+    Arm,
+    MotionResult,
+    Status,
+    move_to,
+    waypoints,
+)
+from ...control.pose import Pose
 from ...control.primitives import tool_parts
+from ...sim.boundary import ToolEnv
 
 #: Head material counts as beside the handle when it reaches this far [m] behind the joint.
 BRACE_DEPTH = 0.005
@@ -42,7 +52,7 @@ SWING_JUMP = 0.1
 STRIKE_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0, 180.0)
 
 
-def _strike_face(env, handle_part: str, grip: np.ndarray):
+def _strike_face(env: ToolEnv, handle_part: str, grip: np.ndarray):
     """The striking face of the head: its outward normal (3,) and centre (3,) in the world, and the handle's
     direction (3,) from the grip to the head.
 
@@ -79,9 +89,9 @@ def _strike_face(env, handle_part: str, grip: np.ndarray):
     return normal, face, handle
 
 
-def _joint_point(env, handle_part: str, heads: list[str], points: np.ndarray) -> np.ndarray:
+def _joint_point(env: ToolEnv, handle_part: str, heads: list[str], points: np.ndarray) -> np.ndarray:
     """Where the head meets the handle: the handle's engaged magnet (else the head point nearest the handle)."""
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     for pair in env.magnets.pairs:
         if (
             pair.state == "engaged"
@@ -111,12 +121,11 @@ def _tool_rotation(normal: np.ndarray, handle: np.ndarray, heading: np.ndarray) 
     handle = handle - (handle @ normal) * normal
     source = np.column_stack([normal, handle / np.linalg.norm(handle)])
     target = np.column_stack([[0.0, 0.0, -1.0], heading])
-    rotation, _ = Rotation.align_vectors(target.T, source.T, weights=[10.0, 1.0])
-    return rotation.as_matrix()
+    return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
 
 
 def strike(
-    env,
+    env: ToolEnv,
     handle_part: str,
     *,
     speed: float = STRIKE_SPEED,
@@ -145,7 +154,7 @@ def strike(
     failed = take_up(env, arm, handle_part, record)
     if failed:
         return failed
-    data = env.sim.data._data
+    data = env.mj_data
     nail_top = _nail_top(env)
     site = arm.site_pose
     normal, face, handle = _strike_face(env, handle_part, site.position)
@@ -158,14 +167,12 @@ def strike(
     radial /= np.linalg.norm(radial)
     plan = None
     for heading_deg in headings_deg:
-        heading = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        heading = rotations.matrix_from_yaw(np.radians(heading_deg)) @ radial
         rotation = _tool_rotation(normal_part, handle_part_axis, heading)
         poses = []
         for height in (STRIKE_HEIGHT + 0.05, STRIKE_HEIGHT, -STRIKE_DEPTH):
             origin = nail_top + np.array([0.0, 0.0, height]) - rotation @ face_part
-            poses.append(
-                Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
-            )
+            poses.append(Pose.from_matrix(origin, rotation).compose(part_from_site))
         if all(arm.reach(p).converged for p in poses):
             swing = _Swing.plan(arm, poses[0], poses[2])
             if swing is not None:
@@ -173,9 +180,8 @@ def strike(
                 break
     if plan is None:
         return record.result(
-            False,
-            "unreachable: no heading of the handle puts the hammer's face over the nail with a swing the arm "
-            "can follow",
+            Status.UNREACHABLE,
+            "no heading of the handle puts the hammer's face over the nail with a swing the arm can follow",
         )
     heading_deg, (above, ready, bottom), _ = plan
     turn = Pose(site.position, above.quat_wxyz)  # turn the tool over where it is, clear of the table
@@ -185,8 +191,8 @@ def strike(
             swing = _Swing.plan(arm, above, bottom, start=arm.controller.goal_joints)
             if swing is None:
                 return record.result(
-                    False,
-                    "unreachable: no swing the arm can follow from above the nail",
+                    Status.UNREACHABLE,
+                    "no swing the arm can follow from above the nail",
                     heading_deg=heading_deg,
                 )
         moved = move_to(
@@ -201,10 +207,10 @@ def strike(
             paced=True,
         )
         if not moved.ok:
-            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
     heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
     if not heads:
-        return record.result(False, "broke: the head came off before the blow", heading_deg=heading_deg)
+        return record.result(Status.BROKE, "the head came off before the blow", heading_deg=heading_deg)
     depth_before = env.fixture.measure(data)["nail_depth"]
     peaks = PeakLoads(env)
     controller = arm.controller
@@ -247,23 +253,23 @@ def strike(
         "lifted": lifted.ok,
     }
     if success:
-        return record.result(True, **details)
+        return record.result(Status.OK, **details)
     broke = [e for e in record.events() if e["source"] == "magnet" and e["kind"] == "broke"]
     if broke:
         return record.result(
-            False, f"broke: a magnet joint of the tool let go at {broke[0]['load']:.1f} N", **details
+            Status.BROKE, f"a magnet joint of the tool let go at {broke[0]['load']:.1f} N", **details
         )
     if not env.tool_intact():
         earlier = next(e for e in env.magnets.events if e.kind == "broke")
         return record.result(
-            False,
-            f"broke: a magnet joint of the tool let go before the strike ({earlier.load:.1f} N at "
+            Status.BROKE,
+            f"a magnet joint of the tool let go before the strike ({earlier.load:.1f} N at "
             f"t={earlier.time:.2f} s)",
             **details,
         )
     return record.result(
-        False,
-        f"missed: the nail went in {measured['nail_depth'] * 1e3:.1f} mm of "
+        Status.MISSED,
+        f"the nail went in {measured['nail_depth'] * 1e3:.1f} mm of "
         f"{env.fixture.spec.success_depth * 1e3:.0f}",
         **details,
     )
@@ -326,10 +332,12 @@ class _Swing:
         return np.array([np.interp(fraction, self.fractions, j) for j in self.joints.T])
 
 
-def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int, swing: _Swing) -> float:
+def _blow(
+    env: ToolEnv, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int, swing: _Swing
+) -> float:
     """One blow: from ``ready`` down to ``bottom`` at constant ``speed`` [m/s] along ``swing``, then a short
     press; returns the head's speed [m/s] just before the nail first moved (0 if it did not)."""
-    data = env.sim.data._data
+    data = env.mj_data
     depth = env.fixture.measure(data)["nail_depth"]
     distance = float(np.linalg.norm(bottom.position - ready.position))
     count = max(2, int(np.ceil(distance / (speed * arm.controller.period))))
@@ -345,7 +353,7 @@ def _blow(env, arm: Arm, ready: Pose, bottom: Pose, speed: float, head_body: int
     return impact
 
 
-def _ease_off(env, arm: Arm, bottom: Pose, swing: _Swing) -> None:
+def _ease_off(env: ToolEnv, arm: Arm, bottom: Pose, swing: _Swing) -> None:
     """End the press after a blow gradually: the command moves from ``bottom`` (below the nail's head) back
     to where the hand is over :data:`EASE_OFF_TIME`, then holds there. Letting go of the press in one step
     springs the bent magnet joint back: 10 N, breaking a joint the blow itself loaded with 6 N (measured)."""
@@ -356,18 +364,16 @@ def _ease_off(env, arm: Arm, bottom: Pose, swing: _Swing) -> None:
     arm.controller.hold_current()
 
 
-def _nail_top(env) -> np.ndarray:
-    data, model = env.sim.data._data, env.sim.model._model
+def _nail_top(env: ToolEnv) -> np.ndarray:
+    data, model = env.mj_data, env.mj_model
     geom = model.geom("fixture_nail_head0").id
     return data.geom_xpos[geom] + [0.0, 0.0, model.geom_size[geom][1]]
 
 
-def _body_speed(env, body: int) -> float:
+def _body_speed(env: ToolEnv, body: int) -> float:
     """Linear speed [m/s] of a body's origin (from MuJoCo's body velocity, world frame)."""
     import mujoco
 
     velocity = np.zeros(6)
-    mujoco.mj_objectVelocity(
-        env.sim.model._model, env.sim.data._data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0
-    )
+    mujoco.mj_objectVelocity(env.mj_model, env.mj_data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0)
     return float(np.linalg.norm(velocity[3:]))

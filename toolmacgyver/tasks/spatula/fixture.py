@@ -76,7 +76,7 @@ class LettuceFixture(Fixture):
         data.qpos[self._qpos : self._qpos + 7] = [*self._rest, 1, 0, 0, 0]
 
     def measure(self, data):
-        model = self._model
+        model = self.model
         on_part = on_table = in_gripper = False
         geoms1, geoms2 = data.contact.geom1[: data.ncon].tolist(), data.contact.geom2[: data.ncon].tolist()
         for g1, g2 in zip(geoms1, geoms2, strict=True):

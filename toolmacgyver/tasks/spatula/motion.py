@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from ... import rotations
 from ...control._common import _part_pose
 from ...control._tool import PeakLoads, head_geometry, intact, take_up
-from ...control.motions import CLOSE, Arm, MotionResult, move_to
-from ...control.pose import Pose, wxyz_from_rotation
+from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to
+from ...control.pose import Pose
+from ...sim.boundary import ToolEnv
 
 #: The blade meets the table nose-down at this angle [deg], starts this far [m] short of the lettuce's
 #: near edge, slides this far [m] past its far edge at SLIDE_SPEED [m/s], then lifts it this high [m]
@@ -30,7 +31,7 @@ ABOVE = 0.06
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
+def slide_and_lift(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Slide the held spatula's blade along the table under the lettuce, then level it and lift.
 
     The tool is first lifted clear of the table (:func:`lift_clear`). The blade is turned face up, nose down
@@ -45,7 +46,7 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     failed = take_up(env, arm, handle_part, record)
     if failed:
         return failed
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     lettuce = data.xpos[model.body("fixture_lettuce").id].copy()
     half = np.asarray(env.fixture.spec.size, dtype=float)
     table = float(env.table_offset[2])
@@ -69,13 +70,13 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     def blade_rotation(forward: np.ndarray, tilt_deg: float) -> np.ndarray:
         """The handle's rotation that puts the blade face up, nose down by ``tilt_deg``, along ``forward``."""
         side = np.cross([0.0, 0.0, 1.0], forward)
-        tilt = Rotation.from_rotvec(side * np.radians(tilt_deg))
-        target = np.column_stack([tilt.apply([0.0, 0.0, 1.0]), tilt.apply(forward)])
-        return Rotation.align_vectors(target.T, source.T, weights=[10.0, 1.0])[0].as_matrix()
+        tilt = rotations.matrix_from_rotvec(side * np.radians(tilt_deg))
+        target = np.column_stack([tilt @ [0.0, 0.0, 1.0], tilt @ forward])
+        return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
 
     plan = None
     for heading_deg in SLIDE_HEADINGS_DEG:
-        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(ribs)
+        forward = rotations.matrix_from_yaw(np.radians(heading_deg)) @ ribs
         side = np.cross([0.0, 0.0, 1.0], forward)
         rotation = blade_rotation(forward, SLIDE_TILT_DEG)
         world = points_part @ rotation.T
@@ -87,8 +88,8 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
         # The handle's origin: the tip at the start, the blade's middle on the leaf's, its lowest edge pressed.
         origin = (start - lead) * forward + (lettuce @ side - centre) * side
         origin[2] = table - SLIDE_PRESS - lowest
-        slide_quat = wxyz_from_rotation(Rotation.from_matrix(rotation))
-        level_quat = wxyz_from_rotation(Rotation.from_matrix(blade_rotation(forward, LIFT_TILT_DEG)))
+        slide_quat = rotations.quat_from_matrix(rotation)
+        level_quat = rotations.quat_from_matrix(blade_rotation(forward, LIFT_TILT_DEG))
         parts = [
             Pose(origin + ABOVE * UP, slide_quat),  # above the start
             Pose(origin, slide_quat),  # down on the table
@@ -101,7 +102,7 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
             break
     if plan is None:
         return record.result(
-            False, "unreachable: no heading puts the blade on the table before the lettuce, along its ribs"
+            Status.UNREACHABLE, "no heading puts the blade on the table before the lettuce, along its ribs"
         )
     heading_deg, (above, start_pose, end_pose, level) = plan
     peaks = PeakLoads(env)
@@ -112,8 +113,8 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     ):
         kwargs = {"speed": speed} if speed else {}
         moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
-        if not moved.ok and not moved.reason.startswith("blocked"):
-            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+        if not moved.ok and moved.status is not Status.BLOCKED:
+            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
     lifted = move_to(
         env, level, gripper=CLOSE, arm=arm, speed=LIFT_SPEED, tolerance=0.02, angle_tolerance=0.08
     )
@@ -129,12 +130,12 @@ def slide_and_lift(env, handle_part: str, *, arm: Arm | None = None) -> MotionRe
         "lifted": lifted.ok,
     }
     if env._check_success():
-        return record.result(True, **details)
+        return record.result(Status.OK, **details)
     if not intact(env, handle_part):
-        return record.result(False, "broke: the blade came off", **details)
+        return record.result(Status.BROKE, "the blade came off", **details)
     return record.result(
-        False,
-        f"missed: the lettuce is {measured['lettuce_height'] * 100:.1f} cm up"
+        Status.MISSED,
+        f"the lettuce is {measured['lettuce_height'] * 100:.1f} cm up"
         f"{' on the tool' if measured['lettuce_on_part'] else ', not on the tool'}",
         **details,
     )

@@ -156,7 +156,7 @@ class BowlFixture(Fixture):
             data.qvel[dof : dof + 6] = 0.0
 
     def measure(self, data):
-        model = self._model
+        model = self.model
         above = {b for b in self._bean_bodies if data.xpos[b, 2] > self._rim_z + LIFT_MARGIN}
         touching: dict[int, set[int]] = {b: set() for b in above}
         bodies1 = model.geom_bodyid[data.contact.geom1[: data.ncon]]

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from ... import rotations
 from ...control._common import _part_pose
 from ...control._tool import PeakLoads, head_geometry, holding_tool, intact
-from ...control.motions import CLOSE, Arm, MotionResult, move_to
-from ...control.pose import Pose, wxyz_from_rotation
+from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to
+from ...control.pose import Pose
+from ...sim.boundary import ToolEnv
 
 #: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
 #: facing the beans), its back SCOOP_BACK_MARGIN [m] inside the bowl's near wall and its lowest point
@@ -41,7 +42,7 @@ def _opening(points: np.ndarray) -> np.ndarray:
     return axis if on_top >= on_bottom else -axis
 
 
-def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
+def scoop(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Dip the held spoon into the bowl beside the heap of beans, drag it through the heap, level it and lift.
 
     The spoon is pitched :data:`SCOOP_PITCH_DEG` about its side axis so the opening faces the drag and the
@@ -58,7 +59,7 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     failed = holding_tool(env, arm, handle_part, record)
     if failed:
         return failed
-    data, model = env.sim.data._data, env.sim.model._model
+    data, model = env.mj_data, env.mj_model
     spec = env.fixture.spec
     bowl = data.xpos[model.body("fixture_bowl").id].copy()
     floor = bowl[2] + spec.wall_thickness
@@ -79,24 +80,24 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     inner = spec.radius - spec.wall_thickness
     plan = None
     for heading_deg in SCOOP_HEADINGS_DEG:
-        forward = Rotation.from_rotvec([0, 0, np.radians(heading_deg)]).apply(radial)
+        forward = rotations.matrix_from_yaw(np.radians(heading_deg)) @ radial
         side = np.cross([0.0, 0.0, 1.0], forward)
 
         def placed(pitch_deg, along, up, forward=forward, side=side):
             """The hand pose that puts the scoop pitched ``pitch_deg``, its centre ``along`` [m] from the
             bowl's centre towards ``forward`` and its lowest point ``up`` [m] above the dragging height."""
-            pitch = Rotation.from_rotvec(side * np.radians(pitch_deg))
-            target = np.column_stack([pitch.apply([0.0, 0.0, 1.0]), pitch.apply(forward)])
-            rotation = Rotation.align_vectors(
+            pitch = rotations.matrix_from_rotvec(side * np.radians(pitch_deg))
+            target = np.column_stack([pitch @ [0.0, 0.0, 1.0], pitch @ forward])
+            rotation = rotations.align_vectors(
                 target.T, np.column_stack([opening_part, handle_axis]).T, weights=[10.0, 1.0]
-            )[0].as_matrix()
+            )
             world = (points_part - centre_part) @ rotation.T
             if along is None:  # the scoop's back just inside the near wall
                 along = -inner + SCOOP_BACK_MARGIN - float((world @ forward).min())
             centre = bowl + forward * along
             low = floor + SCOOP_CLEARANCE - world[:, 2].min() + up
             origin = np.array([*centre[:2], low]) - rotation @ centre_part
-            pose = Pose(origin, wxyz_from_rotation(Rotation.from_matrix(rotation))).compose(part_from_site)
+            pose = Pose.from_matrix(origin, rotation).compose(part_from_site)
             return pose, along
 
         dip, start = placed(SCOOP_PITCH_DEG, None, 0.0)
@@ -114,7 +115,7 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
             plan = (heading_deg, poses)
             break
     if plan is None:
-        return record.result(False, "unreachable: no heading puts the spoon into the bowl")
+        return record.result(Status.UNREACHABLE, "no heading puts the spoon into the bowl")
     heading_deg, (above, dip, dragged, *levelling, lifted_pose) = plan
     peaks = PeakLoads(env)
     stages = (
@@ -127,8 +128,8 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     for name, pose, speed in stages:
         kwargs = {"speed": speed, "angular_speed": 0.8} if speed else {}
         moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
-        if not moved.ok and not moved.reason.startswith("blocked"):
-            return record.result(False, f"{moved.reason} (during {name})", heading_deg=heading_deg)
+        if not moved.ok and moved.status is not Status.BLOCKED:
+            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
     for _ in range(10):
         arm.step(arm.commanded_pose, CLOSE)
     loads = peaks.finish()
@@ -140,9 +141,9 @@ def scoop(env, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
         "heading_deg": heading_deg,
     }
     if env._check_success():
-        return record.result(True, **details)
+        return record.result(Status.OK, **details)
     if not intact(env, handle_part):
-        return record.result(False, "broke: the scoop came off", **details)
+        return record.result(Status.BROKE, "the scoop came off", **details)
     return record.result(
-        False, f"missed: {details['beans_carried']} beans carried of {spec.success_beans}", **details
+        Status.MISSED, f"{details['beans_carried']} beans carried of {spec.success_beans}", **details
     )
