@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ... import rotations
-from ...control._common import _part_pose
-from ...control._tool import PeakLoads, intact, take_up
+from ...control._tool import intact
 from ...control.grasping import part_world_mesh
 from ...control.motions import (
     CLOSE,
@@ -24,6 +23,7 @@ from ...control.motions import (
 )
 from ...control.pose import Pose
 from ...control.primitives import tool_parts
+from ...control.tool_test import HeldTool, Plan, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
 
 #: Head material counts as beside the handle when it reaches this far [m] behind the joint.
@@ -124,6 +124,131 @@ def _tool_rotation(normal: np.ndarray, handle: np.ndarray, heading: np.ndarray) 
     return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
 
 
+class Strike(ToolTest):
+    """The hammer's test on the skeleton of :mod:`toolmacgyver.control.tool_test` (see :func:`strike`)."""
+
+    unreachable = (
+        "no heading of the handle puts the hammer's face over the nail with a swing the arm can follow"
+    )
+    settle_steps = 0  # the blows end with the hammer eased off the nail
+
+    def __init__(self, *, speed: float, max_blows: int, headings_deg: tuple[float, ...]):
+        self.speed, self.max_blows, self.headings_deg = speed, max_blows, tuple(headings_deg)
+
+    def prepare(self, env: ToolEnv, tool: HeldTool) -> dict:
+        normal, face, handle = _strike_face(env, tool.handle, tool.site.position)
+        part = tool.part
+        return {
+            "target": _nail_top(env),
+            "face_part": part.inverse().apply(face),
+            "normal_part": part.rotation.T @ normal,
+            "handle_axis_part": part.rotation.T @ handle,
+            "grip": tool.site.position,
+            "handle": tool.handle,
+        }
+
+    def plan(self, env: ToolEnv, tool: HeldTool, heading: np.ndarray, context: dict, option=None):
+        rotation = _tool_rotation(context["normal_part"], context["handle_axis_part"], heading)
+        poses = []
+        for height in (STRIKE_HEIGHT + 0.05, STRIKE_HEIGHT, -STRIKE_DEPTH):
+            origin = context["target"] + np.array([0.0, 0.0, height]) - rotation @ context["face_part"]
+            poses.append(Pose.from_matrix(origin, rotation).compose(tool.part_from_site))
+        return [Stage(name, pose) for name, pose in zip(("above", "ready", "bottom"), poses, strict=True)]
+
+    def feasible(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict) -> Plan | None:
+        if _Swing.plan(arm, plan.pose("above"), plan.pose("bottom")) is None:
+            return None  # no swing the arm can follow from above the nail at this heading
+        return plan
+
+    def approach(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict, record) -> MotionResult | None:
+        """Turn the tool over where it is (clear of the table), come above the nail, take a posture that can
+        follow the swing, and come to the ready height; every move paced to the joints' torque limits."""
+        above, ready, bottom = plan.pose("above"), plan.pose("ready"), plan.pose("bottom")
+        turn = Pose(context["grip"], above.quat_wxyz)
+        swing = None
+        for name, pose in (("turn", turn), ("above", above), ("posture", above), ("ready", ready)):
+            if name == "posture":  # the swing from the posture the arm came in, else turn the arm into one
+                swing = _Swing.plan(arm, above, bottom, start=arm.controller.goal_joints)
+                if swing is None:
+                    return record.result(
+                        Status.UNREACHABLE,
+                        "no swing the arm can follow from above the nail",
+                        heading_deg=plan.heading_deg,
+                    )
+            moved = move_to(
+                env,
+                pose,
+                gripper=CLOSE,
+                arm=arm,
+                tolerance=0.01,
+                angle_tolerance=0.05,
+                settle_steps=30,
+                posture=None if swing is None else swing.at(pose),
+                paced=True,
+            )
+            if not moved.ok:
+                return record.failure_of(moved, f"during {name}", heading_deg=plan.heading_deg)
+        heads = [p for p in tool_parts(env, context["handle"]) if p != context["handle"]]
+        if not heads:
+            return record.result(
+                Status.BROKE, "the head came off before the blow", heading_deg=plan.heading_deg
+            )
+        context.update(swing=swing, head_body=env.part_body_ids[heads[0]])
+        context["depth_before"] = env.fixture.measure(env.mj_data)["nail_depth"]
+        return None
+
+    def perform(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict, record) -> MotionResult | None:
+        """Up to :attr:`max_blows` blows along the swing, each eased off, until the nail is in or the tool is
+        not whole."""
+        ready, bottom, swing = plan.pose("ready"), plan.pose("bottom"), context["swing"]
+        controller = arm.controller
+        saved_speed = controller.max_joint_speed
+        context["impact_speeds"], context["blows"] = [], 0
+        try:
+            while context["blows"] < self.max_blows:
+                context["blows"] += 1
+                controller.max_joint_speed = STRIKE_JOINT_SPEED
+                speed = _blow(env, arm, ready, bottom, self.speed, context["head_body"], swing)
+                context["impact_speeds"].append(speed)
+                controller.max_joint_speed = saved_speed
+                _ease_off(env, arm, bottom, swing)
+                if env._check_success() or not intact(env, context["handle"]):
+                    break
+                lift = waypoints(arm.commanded_pose, ready, period=controller.period, speed=MOVE_SPEED_UP)
+                arm.follow(lift, CLOSE, joints=[swing.at(pose) for pose in lift])
+        finally:
+            controller.max_joint_speed = saved_speed
+            controller.hold_current()
+        return None
+
+    def finish(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict) -> None:
+        lifted = move_to(
+            env,
+            arm.site_pose.translated([0, 0, 0.1]),
+            gripper=CLOSE,
+            arm=arm,
+            tolerance=0.02,
+            angle_tolerance=0.1,
+        )
+        context["lifted"] = lifted.ok
+
+    def measure(self, env: ToolEnv, plan: Plan, context: dict) -> dict:
+        depth = env.fixture.measure(env.mj_data)["nail_depth"]
+        return {
+            "nail_depth": depth,
+            "driven": depth - context["depth_before"],
+            "impact_speeds": context["impact_speeds"],
+            "blows": context["blows"],
+            "lifted": context["lifted"],
+        }
+
+    def missed(self, env: ToolEnv, details: dict) -> str:
+        return (
+            f"the nail went in {details['nail_depth'] * 1e3:.1f} mm of "
+            f"{env.fixture.spec.success_depth * 1e3:.0f}"
+        )
+
+
 def strike(
     env: ToolEnv,
     handle_part: str,
@@ -149,130 +274,8 @@ def strike(
     ``heading_deg`` (the handle's direction relative to the line from the robot to the nail; the first
     reachable of ``headings_deg`` is used).
     """
-    arm = arm if arm is not None else Arm(env)
-    record = arm.record()
-    failed = take_up(env, arm, handle_part, record)
-    if failed:
-        return failed
-    data = env.mj_data
-    nail_top = _nail_top(env)
-    site = arm.site_pose
-    normal, face, handle = _strike_face(env, handle_part, site.position)
-    part = _part_pose(env, handle_part)
-    part_from_site = part.inverse().compose(site)
-    face_part = part.inverse().apply(face)
-    normal_part, handle_part_axis = part.rotation.T @ normal, part.rotation.T @ handle
-    base = env.robots[0].base_pos if hasattr(env.robots[0], "base_pos") else np.zeros(3)
-    radial = np.array([*(nail_top[:2] - np.asarray(base)[:2]), 0.0])
-    radial /= np.linalg.norm(radial)
-    plan = None
-    for heading_deg in headings_deg:
-        heading = rotations.matrix_from_yaw(np.radians(heading_deg)) @ radial
-        rotation = _tool_rotation(normal_part, handle_part_axis, heading)
-        poses = []
-        for height in (STRIKE_HEIGHT + 0.05, STRIKE_HEIGHT, -STRIKE_DEPTH):
-            origin = nail_top + np.array([0.0, 0.0, height]) - rotation @ face_part
-            poses.append(Pose.from_matrix(origin, rotation).compose(part_from_site))
-        if all(arm.reach(p).converged for p in poses):
-            swing = _Swing.plan(arm, poses[0], poses[2])
-            if swing is not None:
-                plan = (heading_deg, poses, swing)
-                break
-    if plan is None:
-        return record.result(
-            Status.UNREACHABLE,
-            "no heading of the handle puts the hammer's face over the nail with a swing the arm can follow",
-        )
-    heading_deg, (above, ready, bottom), _ = plan
-    turn = Pose(site.position, above.quat_wxyz)  # turn the tool over where it is, clear of the table
-    swing = None
-    for name, pose in (("turn", turn), ("above", above), ("posture", above), ("ready", ready)):
-        if name == "posture":  # the swing from the posture the arm came in, else turn the arm into one
-            swing = _Swing.plan(arm, above, bottom, start=arm.controller.goal_joints)
-            if swing is None:
-                return record.result(
-                    Status.UNREACHABLE,
-                    "no swing the arm can follow from above the nail",
-                    heading_deg=heading_deg,
-                )
-        moved = move_to(
-            env,
-            pose,
-            gripper=CLOSE,
-            arm=arm,
-            tolerance=0.01,
-            angle_tolerance=0.05,
-            settle_steps=30,
-            posture=None if swing is None else swing.at(pose),
-            paced=True,
-        )
-        if not moved.ok:
-            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
-    heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
-    if not heads:
-        return record.result(Status.BROKE, "the head came off before the blow", heading_deg=heading_deg)
-    depth_before = env.fixture.measure(data)["nail_depth"]
-    peaks = PeakLoads(env)
-    controller = arm.controller
-    saved_speed = controller.max_joint_speed
-    impact_speeds: list[float] = []
-    head_body = env.part_body_ids[heads[0]]
-    blows = 0
-    try:
-        while blows < max_blows:
-            blows += 1
-            controller.max_joint_speed = STRIKE_JOINT_SPEED
-            impact_speeds.append(_blow(env, arm, ready, bottom, speed, head_body, swing))
-            controller.max_joint_speed = saved_speed
-            _ease_off(env, arm, bottom, swing)
-            if env._check_success() or not intact(env, handle_part):
-                break
-            lift = waypoints(arm.commanded_pose, ready, period=controller.period, speed=MOVE_SPEED_UP)
-            arm.follow(lift, CLOSE, joints=[swing.at(pose) for pose in lift])
-    finally:
-        controller.max_joint_speed = saved_speed
-        controller.hold_current()
-    loads = peaks.finish()
-    lifted = move_to(
-        env,
-        arm.site_pose.translated([0, 0, 0.1]),
-        gripper=CLOSE,
-        arm=arm,
-        tolerance=0.02,
-        angle_tolerance=0.1,
-    )
-    measured = env.fixture.measure(data)
-    success = bool(env._check_success())
-    details = {
-        "nail_depth": measured["nail_depth"],
-        "driven": measured["nail_depth"] - depth_before,
-        "peak_loads": loads,
-        "impact_speeds": impact_speeds,
-        "blows": blows,
-        "heading_deg": heading_deg,
-        "lifted": lifted.ok,
-    }
-    if success:
-        return record.result(Status.OK, **details)
-    broke = [e for e in record.events() if e["source"] == "magnet" and e["kind"] == "broke"]
-    if broke:
-        return record.result(
-            Status.BROKE, f"a magnet joint of the tool let go at {broke[0]['load']:.1f} N", **details
-        )
-    if not env.tool_intact():
-        earlier = next(e for e in env.magnets.events if e.kind == "broke")
-        return record.result(
-            Status.BROKE,
-            f"a magnet joint of the tool let go before the strike ({earlier.load:.1f} N at "
-            f"t={earlier.time:.2f} s)",
-            **details,
-        )
-    return record.result(
-        Status.MISSED,
-        f"the nail went in {measured['nail_depth'] * 1e3:.1f} mm of "
-        f"{env.fixture.spec.success_depth * 1e3:.0f}",
-        **details,
-    )
+    test = Strike(speed=speed, max_blows=max_blows, headings_deg=headings_deg)
+    return run_tool_test(test, env, handle_part, arm=arm)
 
 
 class _Swing:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ... import rotations
-from ...control._common import _part_pose
-from ...control._tool import PeakLoads, head_geometry, intact, take_up
-from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to
+from ...control._tool import head_geometry
+from ...control.motions import Arm, MotionResult
 from ...control.pose import Pose
+from ...control.tool_test import HeldTool, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
 
 #: The blade meets the table nose-down at this angle [deg], starts this far [m] short of the lettuce's
@@ -31,6 +31,95 @@ ABOVE = 0.06
 UP = np.array([0.0, 0.0, 1.0])
 
 
+class SlideAndLift(ToolTest):
+    """The spatula's test on the skeleton of :mod:`toolmacgyver.control.tool_test` (see :func:`slide_and_lift`)."""
+
+    headings_deg = SLIDE_HEADINGS_DEG
+    unreachable = "no heading puts the blade on the table before the lettuce, along its ribs"
+    head_name = "the blade"
+
+    def prepare(self, env: ToolEnv, tool: HeldTool) -> dict:
+        data, model = env.mj_data, env.mj_model
+        lettuce = data.xpos[model.body("fixture_lettuce").id].copy()
+        half = np.asarray(env.fixture.spec.size, dtype=float)
+        _, handle, normal = head_geometry(env, tool.handle, tool.site.position)
+        if normal @ [0, 0, 1] < 0:
+            normal = -normal
+        normal_part, handle_axis_part = tool.part.rotation.T @ normal, tool.part.rotation.T @ handle
+        base = np.asarray(env.robots[0].base_pos)
+        ribs = data.xmat[model.body("fixture_lettuce").id].reshape(3, 3)[:, 0]
+        ribs = np.array([ribs[0], ribs[1], 0.0]) / np.linalg.norm(ribs[:2])
+        if ribs @ (lettuce - base) < 0:
+            ribs = -ribs  # away from the robot first
+        source = np.column_stack(
+            [normal_part, handle_axis_part - (handle_axis_part @ normal_part) * normal_part]
+        )
+        source[:, 1] /= np.linalg.norm(source[:, 1])
+        return {
+            "target": lettuce,
+            "ribs": ribs,
+            "source": source,
+            "reach": float(np.abs(half[:2] @ np.abs(ribs[:2]))),  # the leaf's half length along the slide
+            "table": float(env.table_offset[2]),
+        }
+
+    def direction(self, env: ToolEnv, context: dict) -> np.ndarray:
+        return context["ribs"]
+
+    @staticmethod
+    def blade_rotation(source: np.ndarray, forward: np.ndarray, tilt_deg: float) -> np.ndarray:
+        """The handle's rotation that puts the blade face up, nose down by ``tilt_deg``, along ``forward``."""
+        side = np.cross([0.0, 0.0, 1.0], forward)
+        tilt = rotations.matrix_from_rotvec(side * np.radians(tilt_deg))
+        target = np.column_stack([tilt @ [0.0, 0.0, 1.0], tilt @ forward])
+        return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
+
+    def plan(self, env: ToolEnv, tool: HeldTool, forward: np.ndarray, context: dict, option=None):
+        lettuce, reach = context["target"], context["reach"]
+        side = np.cross([0.0, 0.0, 1.0], forward)
+        rotation = self.blade_rotation(context["source"], forward, SLIDE_TILT_DEG)
+        world = tool.head_points @ rotation.T
+        lead = float(np.max(world @ forward))
+        lowest = float(world[:, 2].min())
+        centre = float(np.mean(world @ side))  # the blade's middle, across the slide, on the leaf's middle
+        start = float(lettuce @ forward) - reach - SLIDE_START  # where the blade's tip starts, along forward
+        travel = 2 * reach + SLIDE_START + SLIDE_PAST
+        # The handle's origin: the tip at the start, the blade's middle on the leaf's, its lowest edge pressed.
+        origin = (start - lead) * forward + (lettuce @ side - centre) * side
+        origin[2] = context["table"] - SLIDE_PRESS - lowest
+        slide_quat = rotations.quat_from_matrix(rotation)
+        level_quat = rotations.quat_from_matrix(
+            self.blade_rotation(context["source"], forward, LIFT_TILT_DEG)
+        )
+        at = lambda position, quat: Pose(position, quat).compose(tool.part_from_site)  # noqa: E731
+        slid = origin + travel * forward
+        return [
+            Stage("above", at(origin + ABOVE * UP, slide_quat), contact_ok=True),  # above the start
+            Stage("down", at(origin, slide_quat), speed=SLIDE_SPEED, contact_ok=True),  # on the table
+            Stage("slide", at(slid, slide_quat), speed=SLIDE_SPEED, contact_ok=True),  # under the leaf
+            Stage(  # lifted, level
+                "lift",
+                at(slid + LIFT_HEIGHT * UP, level_quat),
+                speed=LIFT_SPEED,
+                tolerance=0.02,
+                angle_tolerance=0.08,
+                required=False,
+            ),
+        ]
+
+    def measure(self, env: ToolEnv, plan, context) -> dict:
+        measured = env.fixture.measure(env.mj_data)
+        return {
+            "lettuce_height": measured["lettuce_height"],
+            "on_tool": bool(measured["lettuce_on_part"]),
+            "lifted": context["moved"]["lift"].ok,
+        }
+
+    def missed(self, env: ToolEnv, details: dict) -> str:
+        where = " on the tool" if details["on_tool"] else ", not on the tool"
+        return f"the lettuce is {details['lettuce_height'] * 100:.1f} cm up{where}"
+
+
 def slide_and_lift(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Slide the held spatula's blade along the table under the lettuce, then level it and lift.
 
@@ -41,101 +130,4 @@ def slide_and_lift(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) ->
     environment's success check (lettuce lifted at least ``success_height`` and resting on the tool);
     ``details``: ``lettuce_height`` [m], ``on_tool``, ``peak_loads`` [N], ``heading_deg``.
     """
-    arm = arm if arm is not None else Arm(env)
-    record = arm.record()
-    failed = take_up(env, arm, handle_part, record)
-    if failed:
-        return failed
-    data, model = env.mj_data, env.mj_model
-    lettuce = data.xpos[model.body("fixture_lettuce").id].copy()
-    half = np.asarray(env.fixture.spec.size, dtype=float)
-    table = float(env.table_offset[2])
-    site = arm.site_pose
-    points, handle, normal = head_geometry(env, handle_part, site.position)
-    if normal @ [0, 0, 1] < 0:
-        normal = -normal
-    part = _part_pose(env, handle_part)
-    part_from_site = part.inverse().compose(site)
-    points_part = part.inverse().apply(points)
-    normal_part, handle_axis_part = part.rotation.T @ normal, part.rotation.T @ handle
-    base = np.asarray(env.robots[0].base_pos)
-    ribs = data.xmat[model.body("fixture_lettuce").id].reshape(3, 3)[:, 0]
-    ribs = np.array([ribs[0], ribs[1], 0.0]) / np.linalg.norm(ribs[:2])
-    if ribs @ (lettuce - base) < 0:
-        ribs = -ribs  # away from the robot first
-    source = np.column_stack([normal_part, handle_axis_part - (handle_axis_part @ normal_part) * normal_part])
-    source[:, 1] /= np.linalg.norm(source[:, 1])
-    reach = float(np.abs(half[:2] @ np.abs(ribs[:2])))  # the leaf's half length along the slide
-
-    def blade_rotation(forward: np.ndarray, tilt_deg: float) -> np.ndarray:
-        """The handle's rotation that puts the blade face up, nose down by ``tilt_deg``, along ``forward``."""
-        side = np.cross([0.0, 0.0, 1.0], forward)
-        tilt = rotations.matrix_from_rotvec(side * np.radians(tilt_deg))
-        target = np.column_stack([tilt @ [0.0, 0.0, 1.0], tilt @ forward])
-        return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
-
-    plan = None
-    for heading_deg in SLIDE_HEADINGS_DEG:
-        forward = rotations.matrix_from_yaw(np.radians(heading_deg)) @ ribs
-        side = np.cross([0.0, 0.0, 1.0], forward)
-        rotation = blade_rotation(forward, SLIDE_TILT_DEG)
-        world = points_part @ rotation.T
-        lead = float(np.max(world @ forward))
-        lowest = float(world[:, 2].min())
-        centre = float(np.mean(world @ side))  # the blade's middle, across the slide, on the leaf's middle
-        start = float(lettuce @ forward) - reach - SLIDE_START  # where the blade's tip starts, along forward
-        travel = 2 * reach + SLIDE_START + SLIDE_PAST
-        # The handle's origin: the tip at the start, the blade's middle on the leaf's, its lowest edge pressed.
-        origin = (start - lead) * forward + (lettuce @ side - centre) * side
-        origin[2] = table - SLIDE_PRESS - lowest
-        slide_quat = rotations.quat_from_matrix(rotation)
-        level_quat = rotations.quat_from_matrix(blade_rotation(forward, LIFT_TILT_DEG))
-        parts = [
-            Pose(origin + ABOVE * UP, slide_quat),  # above the start
-            Pose(origin, slide_quat),  # down on the table
-            Pose(origin + travel * forward, slide_quat),  # slid under the leaf
-            Pose(origin + travel * forward + LIFT_HEIGHT * UP, level_quat),  # lifted, level
-        ]
-        poses = [p.compose(part_from_site) for p in parts]
-        if all(arm.reach(p).converged for p in poses):
-            plan = (heading_deg, poses)
-            break
-    if plan is None:
-        return record.result(
-            Status.UNREACHABLE, "no heading puts the blade on the table before the lettuce, along its ribs"
-        )
-    heading_deg, (above, start_pose, end_pose, level) = plan
-    peaks = PeakLoads(env)
-    for name, pose, speed in (
-        ("above", above, None),
-        ("down", start_pose, SLIDE_SPEED),
-        ("slide", end_pose, SLIDE_SPEED),
-    ):
-        kwargs = {"speed": speed} if speed else {}
-        moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
-        if not moved.ok and moved.status is not Status.BLOCKED:
-            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
-    lifted = move_to(
-        env, level, gripper=CLOSE, arm=arm, speed=LIFT_SPEED, tolerance=0.02, angle_tolerance=0.08
-    )
-    for _ in range(10):
-        arm.step(arm.commanded_pose, CLOSE)
-    loads = peaks.finish()
-    measured = env.fixture.measure(data)
-    details = {
-        "lettuce_height": measured["lettuce_height"],
-        "on_tool": bool(measured["lettuce_on_part"]),
-        "peak_loads": loads,
-        "heading_deg": heading_deg,
-        "lifted": lifted.ok,
-    }
-    if env._check_success():
-        return record.result(Status.OK, **details)
-    if not intact(env, handle_part):
-        return record.result(Status.BROKE, "the blade came off", **details)
-    return record.result(
-        Status.MISSED,
-        f"the lettuce is {measured['lettuce_height'] * 100:.1f} cm up"
-        f"{' on the tool' if measured['lettuce_on_part'] else ', not on the tool'}",
-        **details,
-    )
+    return run_tool_test(SlideAndLift(), env, handle_part, arm=arm)

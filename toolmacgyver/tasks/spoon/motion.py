@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ... import rotations
-from ...control._common import _part_pose
-from ...control._tool import PeakLoads, head_geometry, holding_tool, intact
-from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to
+from ...control._tool import head_geometry
+from ...control.motions import Arm, MotionResult
 from ...control.pose import Pose
+from ...control.tool_test import HeldTool, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
 
 #: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
@@ -42,6 +42,75 @@ def _opening(points: np.ndarray) -> np.ndarray:
     return axis if on_top >= on_bottom else -axis
 
 
+class Scoop(ToolTest):
+    """The spoon's test on the skeleton of :mod:`toolmacgyver.control.tool_test` (see :func:`scoop`)."""
+
+    headings_deg = SCOOP_HEADINGS_DEG
+    lift_first = False  # the spoon goes into the bowl from where it was built
+    unreachable = "no heading puts the spoon into the bowl"
+    head_name = "the scoop"
+
+    def prepare(self, env: ToolEnv, tool: HeldTool) -> dict:
+        spec = env.fixture.spec
+        bowl = env.mj_data.xpos[env.mj_model.body("fixture_bowl").id].copy()
+        points, handle, _ = head_geometry(env, tool.handle, tool.site.position)
+        opening_part = tool.part.rotation.T @ _opening(points)
+        handle_axis = tool.part.rotation.T @ handle
+        handle_axis = handle_axis - (handle_axis @ opening_part) * opening_part
+        handle_axis /= np.linalg.norm(handle_axis)
+        return {
+            "target": bowl,
+            "floor": bowl[2] + spec.wall_thickness,
+            "inner": spec.radius - spec.wall_thickness,
+            "source": np.column_stack([opening_part, handle_axis]),
+            "centre_part": tool.head_points.mean(axis=0),
+        }
+
+    def placed(self, tool: HeldTool, context: dict, forward, pitch_deg, along, up):
+        """The hand pose that puts the scoop pitched ``pitch_deg``, its centre ``along`` [m] from the bowl's
+        centre towards ``forward`` and its lowest point ``up`` [m] above the dragging height; and ``along``."""
+        side = np.cross([0.0, 0.0, 1.0], forward)
+        pitch = rotations.matrix_from_rotvec(side * np.radians(pitch_deg))
+        target = np.column_stack([pitch @ [0.0, 0.0, 1.0], pitch @ forward])
+        rotation = rotations.align_vectors(target.T, context["source"].T, weights=[10.0, 1.0])
+        centre_part = context["centre_part"]
+        world = (tool.head_points - centre_part) @ rotation.T
+        if along is None:  # the scoop's back just inside the near wall
+            along = -context["inner"] + SCOOP_BACK_MARGIN - float((world @ forward).min())
+        centre = context["target"] + forward * along
+        low = context["floor"] + SCOOP_CLEARANCE - world[:, 2].min() + up
+        origin = np.array([*centre[:2], low]) - rotation @ centre_part
+        return Pose.from_matrix(origin, rotation).compose(tool.part_from_site), along
+
+    def plan(self, env: ToolEnv, tool: HeldTool, forward: np.ndarray, context: dict, option=None):
+        def at(pitch_deg, along, up):
+            return self.placed(tool, context, forward, pitch_deg, along, up)[0]
+
+        dip, start = self.placed(tool, context, forward, SCOOP_PITCH_DEG, None, 0.0)
+        moving = {"speed": SCOOP_SPEED, "contact_ok": True, "options": {"angular_speed": 0.8}}
+        levels = np.linspace(0.0, 1.0, LEVEL_STEPS + 1)[1:]
+        return [
+            Stage("above", at(SCOOP_PITCH_DEG, start, 0.08), contact_ok=True),
+            Stage("dip", dip, **moving),
+            Stage("drag", at(SCOOP_PITCH_DEG, SCOOP_PAST, 0.0), **moving),
+            *(
+                Stage("level", at(SCOOP_PITCH_DEG * (1.0 - f), SCOOP_PAST, LEVEL_RISE * f), **moving)
+                for f in levels
+            ),
+            Stage("lift", at(0.0, SCOOP_PAST, SCOOP_LIFT), **moving),
+        ]
+
+    def measure(self, env: ToolEnv, plan, context) -> dict:
+        measured = env.fixture.measure(env.mj_data)
+        return {
+            "beans_carried": int(measured["beans_carried"]),
+            "beans_above_rim": int(measured["beans_above_rim"]),
+        }
+
+    def missed(self, env: ToolEnv, details: dict) -> str:
+        return f"{details['beans_carried']} beans carried of {env.fixture.spec.success_beans}"
+
+
 def scoop(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Dip the held spoon into the bowl beside the heap of beans, drag it through the heap, level it and lift.
 
@@ -54,96 +123,4 @@ def scoop(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionRe
     (at least ``success_beans`` carried above the rim, the tool in one piece); ``details``: ``beans_carried``,
     ``beans_above_rim``, ``peak_loads`` [N], ``heading_deg``.
     """
-    arm = arm if arm is not None else Arm(env)
-    record = arm.record()
-    failed = holding_tool(env, arm, handle_part, record)
-    if failed:
-        return failed
-    data, model = env.mj_data, env.mj_model
-    spec = env.fixture.spec
-    bowl = data.xpos[model.body("fixture_bowl").id].copy()
-    floor = bowl[2] + spec.wall_thickness
-    site = arm.site_pose
-    points, handle, _ = head_geometry(env, handle_part, site.position)
-    opening = _opening(points)
-    part = _part_pose(env, handle_part)
-    part_from_site = part.inverse().compose(site)
-    points_part = part.inverse().apply(points)
-    opening_part = part.rotation.T @ opening
-    handle_axis = part.rotation.T @ handle
-    handle_axis = handle_axis - (handle_axis @ opening_part) * opening_part
-    handle_axis /= np.linalg.norm(handle_axis)
-    centre_part = points_part.mean(axis=0)
-    base = np.asarray(env.robots[0].base_pos)
-    radial = np.array([*(bowl[:2] - base[:2]), 0.0])
-    radial /= np.linalg.norm(radial)
-    inner = spec.radius - spec.wall_thickness
-    plan = None
-    for heading_deg in SCOOP_HEADINGS_DEG:
-        forward = rotations.matrix_from_yaw(np.radians(heading_deg)) @ radial
-        side = np.cross([0.0, 0.0, 1.0], forward)
-
-        def placed(pitch_deg, along, up, forward=forward, side=side):
-            """The hand pose that puts the scoop pitched ``pitch_deg``, its centre ``along`` [m] from the
-            bowl's centre towards ``forward`` and its lowest point ``up`` [m] above the dragging height."""
-            pitch = rotations.matrix_from_rotvec(side * np.radians(pitch_deg))
-            target = np.column_stack([pitch @ [0.0, 0.0, 1.0], pitch @ forward])
-            rotation = rotations.align_vectors(
-                target.T, np.column_stack([opening_part, handle_axis]).T, weights=[10.0, 1.0]
-            )
-            world = (points_part - centre_part) @ rotation.T
-            if along is None:  # the scoop's back just inside the near wall
-                along = -inner + SCOOP_BACK_MARGIN - float((world @ forward).min())
-            centre = bowl + forward * along
-            low = floor + SCOOP_CLEARANCE - world[:, 2].min() + up
-            origin = np.array([*centre[:2], low]) - rotation @ centre_part
-            pose = Pose.from_matrix(origin, rotation).compose(part_from_site)
-            return pose, along
-
-        dip, start = placed(SCOOP_PITCH_DEG, None, 0.0)
-        poses = [
-            placed(SCOOP_PITCH_DEG, start, 0.08)[0],
-            dip,
-            placed(SCOOP_PITCH_DEG, SCOOP_PAST, 0.0)[0],
-            *(
-                placed(SCOOP_PITCH_DEG * (1.0 - f), SCOOP_PAST, LEVEL_RISE * f)[0]
-                for f in np.linspace(0.0, 1.0, LEVEL_STEPS + 1)[1:]
-            ),
-            placed(0.0, SCOOP_PAST, SCOOP_LIFT)[0],
-        ]
-        if all(arm.reach(p).converged for p in poses):
-            plan = (heading_deg, poses)
-            break
-    if plan is None:
-        return record.result(Status.UNREACHABLE, "no heading puts the spoon into the bowl")
-    heading_deg, (above, dip, dragged, *levelling, lifted_pose) = plan
-    peaks = PeakLoads(env)
-    stages = (
-        ("above", above, None),
-        ("dip", dip, SCOOP_SPEED),
-        ("drag", dragged, SCOOP_SPEED),
-        *(("level", pose, SCOOP_SPEED) for pose in levelling),
-        ("lift", lifted_pose, SCOOP_SPEED),
-    )
-    for name, pose, speed in stages:
-        kwargs = {"speed": speed, "angular_speed": 0.8} if speed else {}
-        moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06, **kwargs)
-        if not moved.ok and moved.status is not Status.BLOCKED:
-            return record.failure_of(moved, f"during {name}", heading_deg=heading_deg)
-    for _ in range(10):
-        arm.step(arm.commanded_pose, CLOSE)
-    loads = peaks.finish()
-    measured = env.fixture.measure(data)
-    details = {
-        "beans_carried": int(measured["beans_carried"]),
-        "beans_above_rim": int(measured["beans_above_rim"]),
-        "peak_loads": loads,
-        "heading_deg": heading_deg,
-    }
-    if env._check_success():
-        return record.result(Status.OK, **details)
-    if not intact(env, handle_part):
-        return record.result(Status.BROKE, "the scoop came off", **details)
-    return record.result(
-        Status.MISSED, f"{details['beans_carried']} beans carried of {spec.success_beans}", **details
-    )
+    return run_tool_test(Scoop(), env, handle_part, arm=arm)
