@@ -38,10 +38,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+from . import _checks as checks
 from .errors import InputError
 
 #: A quaternion or axis shorter than this is zero: it gives no rotation.
-ZERO_NORM = 1e-9
+ZERO_NORM = checks.ZERO_NORM
 #: A matrix whose determinant is farther than this from 1 is not a rotation.
 DET_TOL = 1e-3
 #: How a matrix <-> quaternion conversion rounds (see the module docstring).
@@ -70,28 +71,6 @@ __all__ = [
     "wxyz_from_xyzw",
     "xyzw_from_wxyz",
 ]
-
-
-def _array(value: ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
-    """``value`` as a finite float array of ``shape``, or an InputError naming ``what``."""
-    try:
-        out = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a finite array of shape {shape}, got {value!r}") from None
-    if out.size == int(np.prod(shape)) and out.shape != shape and len(shape) == 1:
-        out = out.reshape(shape)
-    if out.shape != shape:
-        raise InputError(f"{what} must have shape {shape}, got shape {out.shape}")
-    if not np.all(np.isfinite(out)):
-        raise InputError(f"{what} must be finite, got {out.tolist()}")
-    return out
-
-
-def _nonzero(value: ArrayLike, size: int, what: str) -> np.ndarray:
-    out = _array(value, (size,), what)
-    if np.linalg.norm(out) < ZERO_NORM:
-        raise InputError(f"{what} must be non-zero, got {out.tolist()}")
-    return out
 
 
 def _canonical(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -123,7 +102,7 @@ def wxyz_from_xyzw(quat_xyzw: ArrayLike) -> np.ndarray:
 
 def rotation_from_quat(quat_wxyz: ArrayLike) -> Rotation:
     """The scipy ``Rotation`` of a quaternion (4,) (w, x, y, z), any non-zero norm (scipy normalises it)."""
-    w, x, y, z = _nonzero(quat_wxyz, 4, "quat_wxyz")
+    w, x, y, z = checks.nonzero(quat_wxyz, "quat_wxyz", 4)
     return Rotation.from_quat([x, y, z, w])
 
 
@@ -154,7 +133,7 @@ def matrix_from_quat(quat_wxyz: ArrayLike, *, arithmetic: Arithmetic = "scipy") 
     _check_arithmetic(arithmetic, ("scipy", "mujoco"))
     if arithmetic == "scipy":
         return rotation_from_quat(quat_wxyz).as_matrix()
-    w, x, y, z = (float(v) for v in _nonzero(quat_wxyz, 4, "quat_wxyz"))
+    w, x, y, z = (float(v) for v in checks.nonzero(quat_wxyz, "quat_wxyz", 4))
     if (w, x, y, z) == (1.0, 0.0, 0.0, 0.0):
         return np.eye(3)
     ww, wx, wy, wz = w * w, w * x, w * y, w * z
@@ -172,7 +151,7 @@ def quat_from_matrix(matrix: ArrayLike, *, arithmetic: Arithmetic = "scipy") -> 
     """The unit quaternion (4,) (w, x, y, z), w >= 0, of a rotation matrix (3, 3) (det 1 within
     :data:`DET_TOL`; with ``"scipy"`` a slightly non-orthogonal one is taken to its nearest rotation)."""
     _check_arithmetic(arithmetic, ("scipy", "mujoco", "shepperd"))
-    m = _array(matrix, (3, 3), "rotation matrix")
+    m = checks.array(matrix, "rotation matrix", (3, 3))
     det = float(np.linalg.det(m))
     if abs(det - 1.0) > DET_TOL:
         raise InputError(f"rotation must be a proper rotation (det 1), got det {det:.4f}")
@@ -245,12 +224,12 @@ def _quat_from_matrix_shepperd(m: np.ndarray) -> np.ndarray:
 
 def quat_from_rotvec(rotvec: ArrayLike) -> np.ndarray:
     """The quaternion (4,) of a rotation vector (3,) [rad] (axis times angle; zero is the identity)."""
-    return quat_from_rotation(Rotation.from_rotvec(_array(rotvec, (3,), "rotation vector")))
+    return quat_from_rotation(Rotation.from_rotvec(checks.array(rotvec, "rotation vector", (3,))))
 
 
 def matrix_from_rotvec(rotvec: ArrayLike) -> np.ndarray:
     """The rotation matrix (3, 3) of a rotation vector (3,) [rad]."""
-    return Rotation.from_rotvec(_array(rotvec, (3,), "rotation vector")).as_matrix()
+    return Rotation.from_rotvec(checks.array(rotvec, "rotation vector", (3,))).as_matrix()
 
 
 def rotvec_from_quat(quat_wxyz: ArrayLike) -> np.ndarray:
@@ -259,7 +238,7 @@ def rotvec_from_quat(quat_wxyz: ArrayLike) -> np.ndarray:
 
 
 def _rotvec(axis: ArrayLike, angle: float) -> np.ndarray:
-    axis = _nonzero(axis, 3, "axis")
+    axis = checks.nonzero(axis, "axis", 3)
     if not np.isfinite(angle):
         raise InputError(f"angle must be finite [rad], got {angle!r}")
     return axis / np.linalg.norm(axis) * angle
@@ -290,7 +269,7 @@ def quat_from_yaw(yaw: float) -> np.ndarray:
 
 def matrix_from_euler_deg(euler_deg: ArrayLike) -> np.ndarray:
     """``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (3, 3) of ``euler_deg = [roll, pitch, yaw]`` [deg]."""
-    roll, pitch, yaw = np.radians(_array(euler_deg, (3,), "euler_deg"))
+    roll, pitch, yaw = np.radians(checks.array(euler_deg, "euler_deg", (3,)))
     cr, sr, cp, sp, cy, sy = (
         np.cos(roll),
         np.sin(roll),
@@ -308,7 +287,9 @@ def matrix_from_euler_deg(euler_deg: ArrayLike) -> np.ndarray:
 def quat_from_euler_deg(euler_deg: ArrayLike) -> np.ndarray:
     """The quaternion (4,) of ``euler_deg = [roll, pitch, yaw]`` [deg] (the rotation of
     :func:`matrix_from_euler_deg`)."""
-    return quat_from_rotation(Rotation.from_euler("xyz", np.radians(_array(euler_deg, (3,), "euler_deg"))))
+    return quat_from_rotation(
+        Rotation.from_euler("xyz", np.radians(checks.array(euler_deg, "euler_deg", (3,))))
+    )
 
 
 # -- from directions ---------------------------------------------------------------------------------------
@@ -317,7 +298,7 @@ def quat_from_euler_deg(euler_deg: ArrayLike) -> np.ndarray:
 def quat_from_z_axis(axis: ArrayLike) -> np.ndarray:
     """The quaternion (4,) of the shortest turn taking +z onto ``axis`` (3,) (any non-zero length); the half
     turn about x when ``axis`` points along -z."""
-    axis = _nonzero(axis, 3, "axis")
+    axis = checks.nonzero(axis, "axis", 3)
     axis = axis / np.linalg.norm(axis)
     z = np.array([0.0, 0.0, 1.0])
     cross, dot = np.cross(z, axis), float(z @ axis)
@@ -355,11 +336,11 @@ def look_at(position: ArrayLike, target: ArrayLike, up_hint: ArrayLike = (0.0, 0
     MuJoCo cameras look along their -z axis with +y up in the image, which is as close to ``up_hint`` (3,) as
     the view allows; when the view is (nearly) along ``up_hint`` the image's up is the world +x axis.
     """
-    forward = _array(target, (3,), "target") - _array(position, (3,), "position")
+    forward = checks.array(target, "target", (3,)) - checks.array(position, "position", (3,))
     if np.linalg.norm(forward) < ZERO_NORM:
         raise InputError(f"a camera cannot look at its own position {np.asarray(position).tolist()}")
     forward /= np.linalg.norm(forward)
-    up = _nonzero(up_hint, 3, "up_hint")
+    up = checks.nonzero(up_hint, "up_hint", 3)
     if abs(forward @ up) > 0.99:
         up = np.array([1.0, 0.0, 0.0])
     right = np.cross(forward, up)

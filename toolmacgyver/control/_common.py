@@ -1,11 +1,8 @@
-"""Small helpers the primitives share: argument checks, part poses, and stage bookkeeping."""
+"""Small helpers the primitives share: the arm, part poses, and stage bookkeeping (their argument checks are
+:mod:`toolmacgyver._checks`)."""
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike
-
-from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from .motions import Arm, MotionResult
 from .pose import Pose
@@ -36,20 +33,6 @@ def _stage_entry(name: str, result: MotionResult) -> dict:
         "reason": result.reason,
         "steps": result.steps,
     }
-
-
-def _unit(vector: ArrayLike, what: str) -> np.ndarray:
-    v = np.asarray(vector, dtype=float).reshape(-1)
-    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-9:
-        raise InputError(f"{what} must be a non-zero finite 3-vector, got {vector!r}")
-    return v / np.linalg.norm(v)
-
-
-def _point(value: ArrayLike, what: str) -> np.ndarray:
-    p = np.asarray(value, dtype=float).reshape(-1)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise InputError(f"{what} must be a finite point (3,) [m], got {value!r}")
-    return p
 
 
 def _part_pose(env: ToolEnv, part_id: str) -> Pose:

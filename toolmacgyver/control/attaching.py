@@ -7,10 +7,11 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
-from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _unit
+from ._common import SLOW_SPEED, _arm, _part_pose, _stage
 from .grasping import GraspPlan, part_world_mesh, plan_grasp
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .pose import Pose
@@ -50,10 +51,10 @@ def held_attachment(env: ToolEnv, part_id: str, point: int | ArrayLike, axis: Ar
         if not 0 <= int(point) < len(spec.magnets):
             raise InputError(f"part {part_id} has {len(spec.magnets)} magnet(s); got magnet index {point}")
         magnet = spec.magnets[int(point)]
-        return np.asarray(magnet.position, dtype=float), _unit(magnet.axis, "magnet axis")
+        return np.asarray(magnet.position, dtype=float), checks.direction(magnet.axis, "magnet axis")
     if axis is None:
         raise InputError("an attachment point without a magnet index needs its outward axis (held_axis)")
-    return _point(point, "held_point"), _unit(axis, "held_axis")
+    return checks.point(point, "held_point"), checks.direction(axis, "held_axis")
 
 
 def attach(
@@ -106,7 +107,10 @@ def attach(
     if held_part == target_part:
         raise InputError(f"held_part and target_part are both {held_part!r}")
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
-    goal_point, goal_axis = _point(target_point, "target_point"), _unit(target_axis, "target_axis")
+    goal_point, goal_axis = (
+        checks.point(target_point, "target_point"),
+        checks.direction(target_axis, "target_axis"),
+    )
     if arm.held != held_part:
         return record.result(Status.GRASP_FAILED, f"part {held_part} is not in the hand (holding {arm.held})")
     if _engaged_between(env, held_part, target_part):
@@ -256,7 +260,10 @@ def plan_pick_for_attach(
     """
     arm = _arm(env, arm)
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
-    goal_point, goal_axis = _point(target_point, "target_point"), _unit(target_axis, "target_axis")
+    goal_point, goal_axis = (
+        checks.point(target_point, "target_point"),
+        checks.direction(target_axis, "target_axis"),
+    )
     world_from_part = _part_pose(env, held_part)
     vertices = np.asarray(part_world_mesh(env, held_part).vertices)[:, :2]
     centre = vertices.mean(axis=0)

@@ -28,6 +28,7 @@ from robosuite.controllers.composite.composite_controller import (
     register_composite_controller,
 )
 
+from .. import _checks as checks
 from .._data import data_dir
 from ..errors import EnvironmentProblem, InputError
 from ..sim.boundary import mj_model
@@ -69,11 +70,9 @@ class MinkSettings:
     orientation_tol: float = 1e-3
 
     def __post_init__(self) -> None:
-        if int(self.ik_iterations) < 1:
-            raise InputError(f"MINK_ARM_IK ik_iterations must be >= 1, got {self.ik_iterations!r}")
+        checks.at_least(self.ik_iterations, "MINK_ARM_IK ik_iterations", 1)
         for name in ("max_joint_speed", "workspace_radius"):
-            if not float(getattr(self, name)) > 0:
-                raise InputError(f"MINK_ARM_IK {name} must be > 0, got {getattr(self, name)!r}")
+            checks.positive(getattr(self, name), f"MINK_ARM_IK {name}")
 
     @classmethod
     def from_config(cls, config: dict[str, Any] | None) -> MinkSettings:
@@ -208,11 +207,7 @@ class MinkArmIK(CompositeController):
 
     def seed(self, q) -> None:
         """Start the next step's IK at joints ``q`` (n,) [rad] (a joint-space plan's waypoint)."""
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.shape != (len(self.joints),) or not np.all(np.isfinite(q)):
-            raise InputError(
-                f"seed needs {len(self.joints)} finite joint positions [rad], got shape {q.shape}"
-            )
+        q = checks.vector(q, "seed", len(self.joints), what="joint positions [rad]")
         self._goal_q = np.clip(q, self.ik.lower, self.ik.upper)
 
     def hold_current(self) -> None:

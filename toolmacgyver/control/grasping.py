@@ -15,6 +15,7 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
@@ -181,9 +182,7 @@ def plan_grasp(
     if near is None:
         s = 0.5 * (along.min() + along.max())
     else:
-        point = np.asarray(near, dtype=float).reshape(-1)
-        if point.shape != (3,) or not np.all(np.isfinite(point)):
-            raise InputError(f"near must be a world point (3,) [m], got {near!r}")
+        point = checks.point(near, "near", frame="world")
         s = float((point[:2] - centre) @ major[:2])
     low, high = along.min() + margin, along.max() - margin
     s = float(np.clip(s, low, high)) if low <= high else 0.5 * (along.min() + along.max())

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from ..errors import InputError
 from .pose import Pose
 
@@ -63,14 +64,11 @@ class IKOptions:
 
     def __post_init__(self) -> None:
         for name in ("position_cost", "orientation_cost", "position_tol", "orientation_tol"):
-            if not float(getattr(self, name)) > 0:
-                raise InputError(f"IKOptions.{name} must be > 0, got {getattr(self, name)!r}")
+            checks.positive(getattr(self, name), f"IKOptions.{name}")
         for name in ("posture_cost", "lm_damping", "damping"):
-            if not float(getattr(self, name)) >= 0:
-                raise InputError(f"IKOptions.{name} must be >= 0, got {getattr(self, name)!r}")
+            checks.non_negative(getattr(self, name), f"IKOptions.{name}")
         for name in ("max_iterations", "stall_iterations"):
-            if int(getattr(self, name)) < 1:
-                raise InputError(f"IKOptions.{name} must be >= 1, got {getattr(self, name)!r}")
+            checks.at_least(getattr(self, name), f"IKOptions.{name}", 1)
         import qpsolvers
 
         if self.solver not in qpsolvers.available_solvers:
@@ -184,14 +182,8 @@ class ArmIK:
         self._limits: list = [mink.ConfigurationLimit(chain)]
         self._velocity_limits: dict[float, mink.VelocityLimit] = {}
 
-    def _arm_vector(self, value: ArrayLike, what: str) -> np.ndarray:
-        out = np.asarray(value, dtype=float).reshape(-1)
-        if out.shape != (len(self.joints),) or not np.all(np.isfinite(out)):
-            raise InputError(
-                f"{what} must be {len(self.joints)} finite joint positions [rad] for {self.joints}, "
-                f"got shape {out.shape}"
-            )
-        return out
+    def _arm_vector(self, value: ArrayLike, name: str) -> np.ndarray:
+        return checks.vector(value, name, len(self.joints), what=f"joint positions [rad] for {self.joints}")
 
     # -- kinematics --------------------------------------------------------------------------------------
 
@@ -249,28 +241,87 @@ class ArmIK:
         position_tol, orientation_tol : float, optional
             Override the options' tolerances [m], [rad] for this solve.
         """
-        if not isinstance(target, Pose):
-            raise InputError(f"target must be a Pose, got {type(target).__name__}")
+        tol_p, tol_r, limit, limits = self._solve_settings(
+            target,
+            max_iterations=max_iterations,
+            dt=dt,
+            max_joint_speed=max_joint_speed,
+            position_tol=position_tol,
+            orientation_tol=orientation_tol,
+        )
         opts = self.options
-        tol_p = opts.position_tol if position_tol is None else float(position_tol)
-        tol_r = opts.orientation_tol if orientation_tol is None else float(orientation_tol)
-        if not (tol_p > 0 and tol_r > 0):
-            raise InputError(f"tolerances must be > 0, got {position_tol!r}, {orientation_tol!r}")
-        limit = opts.max_iterations if max_iterations is None else int(max_iterations)
-        if limit < 0:
-            raise InputError(f"max_iterations must be >= 0, got {max_iterations!r}")
-        if not dt > 0:
-            raise InputError(f"dt must be > 0 [s], got {dt!r}")
-        limits = self._limits
-        if max_joint_speed is not None:
-            if not max_joint_speed > 0:
-                raise InputError(f"max_joint_speed must be > 0 [rad/s], got {max_joint_speed!r}")
-            limits = [*limits, self._velocity_limit(float(max_joint_speed))]
         self._frame_task.set_orientation_cost(opts.orientation_cost if orientation else 0.0)
         self._frame_task.set_target(
             mink.SE3.from_rotation_and_translation(mink.SO3(wxyz=target.quat_wxyz), target.position)
         )
         self._set(self._arm_vector(q_start, "q_start"))
+        converged, iterations, message, position_error, angle = self._iterate(
+            target, dt=dt, limits=limits, limit=limit, tol_p=tol_p, tol_r=tol_r, orientation=orientation
+        )
+        q = self.configuration.q[self._chain_qpos].copy()
+        q.setflags(write=False)
+        if not converged and not message:
+            message = f"not within tolerance after {iterations} iterations"
+        return IKResult(
+            q=q,
+            position_error=position_error,
+            orientation_error=angle,
+            iterations=iterations,
+            converged=bool(converged),
+            message="" if converged else message,
+        )
+
+    def _solve_settings(
+        self,
+        target: Pose,
+        *,
+        max_iterations: int | None,
+        dt: float,
+        max_joint_speed: float | None,
+        position_tol: float | None,
+        orientation_tol: float | None,
+    ) -> tuple[float, float, int, list]:
+        """A solve's arguments checked: its tolerances [m], [rad], iteration limit and mink limits."""
+        if not isinstance(target, Pose):
+            raise InputError(f"target must be a Pose, got {type(target).__name__}")
+        opts = self.options
+        tol_p = (
+            opts.position_tol
+            if position_tol is None
+            else checks.positive(position_tol, "position_tol", unit="m")
+        )
+        tol_r = (
+            opts.orientation_tol
+            if orientation_tol is None
+            else checks.positive(orientation_tol, "orientation_tol", unit="rad")
+        )
+        limit = (
+            opts.max_iterations
+            if max_iterations is None
+            else checks.at_least(max_iterations, "max_iterations", 0)
+        )
+        checks.positive(dt, "dt", unit="s")
+        limits = self._limits
+        if max_joint_speed is not None:
+            speed = checks.positive(max_joint_speed, "max_joint_speed", unit="rad/s")
+            limits = [*limits, self._velocity_limit(speed)]
+        return tol_p, tol_r, limit, limits
+
+    def _iterate(
+        self,
+        target: Pose,
+        *,
+        dt: float,
+        limits: list,
+        limit: int,
+        tol_p: float,
+        tol_r: float,
+        orientation: bool,
+    ) -> tuple[bool, int, str, float, float]:
+        """QP steps from the present configuration until the site is within the tolerances of ``target``,
+        ``limit`` steps were taken, the error stalled or the QP failed: (converged, iterations, message,
+        position error [m], angle [rad])."""
+        opts = self.options
         position_error, angle = self._errors(target)
         best, since_best, iterations, message = np.inf, 0, 0, ""
         while True:
@@ -301,18 +352,7 @@ class ArmIK:
             self.configuration.integrate_inplace(velocity, dt)
             iterations += 1
             position_error, angle = self._errors(target)
-        q = self.configuration.q[self._chain_qpos].copy()
-        q.setflags(write=False)
-        if not converged and not message:
-            message = f"not within tolerance after {iterations} iterations"
-        return IKResult(
-            q=q,
-            position_error=position_error,
-            orientation_error=angle,
-            iterations=iterations,
-            converged=bool(converged),
-            message="" if converged else message,
-        )
+        return converged, iterations, message, position_error, angle
 
     def _velocity_limit(self, speed: float) -> mink.VelocityLimit:
         if speed not in self._velocity_limits:

@@ -18,6 +18,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from .. import _checks as checks
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from .controller import MinkArmIK
@@ -352,10 +353,9 @@ def waypoints(
     and its magnet joint feel); the duration is set so the *average* speed is at most ``speed`` [m/s] and
     ``angular_speed`` [rad/s].
     """
-    if not (speed > 0 and angular_speed > 0 and period > 0):
-        raise InputError(
-            f"speed, angular_speed and period must be > 0, got {speed}, {angular_speed}, {period}"
-        )
+    checks.positive(speed, "speed", unit="m/s")
+    checks.positive(angular_speed, "angular_speed", unit="rad/s")
+    checks.positive(period, "period", unit="s")
     distance, angle = start.distance(goal)
     duration = max(distance / speed, angle / angular_speed, period)
     count = int(np.ceil(duration / period))

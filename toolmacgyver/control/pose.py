@@ -12,18 +12,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation, Slerp
 
+from .. import _checks as checks
 from .. import rotations
 from ..errors import InputError
-
-
-def _vector(value: ArrayLike, size: int, what: str) -> np.ndarray:
-    try:
-        out = np.array(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be {size} numbers, got {value!r}") from None
-    if out.shape != (size,) or not np.all(np.isfinite(out)):
-        raise InputError(f"{what} must be {size} finite numbers, got {value!r}")
-    return out
 
 
 @dataclass(frozen=True)
@@ -37,8 +28,8 @@ class Pose:
     quat_wxyz: np.ndarray
 
     def __post_init__(self) -> None:
-        position = _vector(self.position, 3, "Pose.position")
-        quat = _vector(self.quat_wxyz, 4, "Pose.quat_wxyz")
+        position = checks.vector(self.position, "Pose.position", 3)
+        quat = checks.vector(self.quat_wxyz, "Pose.quat_wxyz", 4)
         norm = np.linalg.norm(quat)
         if norm < 1e-9:
             raise InputError(
@@ -62,7 +53,7 @@ class Pose:
     @classmethod
     def from_axis_angle(cls, position: ArrayLike, axis_angle: ArrayLike) -> Pose:
         """From a position (3,) [m] and a rotation vector (3,) [rad] (axis times angle)."""
-        return cls(position, rotations.quat_from_rotvec(_vector(axis_angle, 3, "axis_angle")))
+        return cls(position, rotations.quat_from_rotvec(checks.vector(axis_angle, "axis_angle", 3)))
 
     # -- views -------------------------------------------------------------------------------------------
 
@@ -94,7 +85,7 @@ class Pose:
 
     def translated(self, offset: ArrayLike) -> Pose:
         """The same orientation, moved by ``offset`` (3,) [m] in the world frame."""
-        return Pose(self.position + _vector(offset, 3, "offset"), self.quat_wxyz)
+        return Pose(self.position + checks.vector(offset, "offset", 3), self.quat_wxyz)
 
     def distance(self, other: Pose) -> tuple[float, float]:
         """(position distance [m], rotation angle [rad]) between two poses."""
@@ -115,8 +106,8 @@ def frame_from_axes(z_axis: ArrayLike, x_hint: ArrayLike) -> np.ndarray:
 
     Raises :class:`InputError` when the two are (nearly) parallel, since the frame is then undefined.
     """
-    z = _vector(z_axis, 3, "z_axis")
-    x = _vector(x_hint, 3, "x_hint")
+    z = checks.vector(z_axis, "z_axis", 3)
+    x = checks.vector(x_hint, "x_hint", 3)
     z = z / np.linalg.norm(z)
     x = x - (x @ z) * z
     if np.linalg.norm(x) < 1e-6:

@@ -16,9 +16,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
-from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _stage_entry
+from ._common import SLOW_SPEED, _arm, _part_pose, _stage, _stage_entry
 from .attaching import attach
 from .grasping import GraspPlan, approach_tilt, part_world_mesh, plan_grasp
 from .motions import CLOSE, OPEN, Arm, MotionResult, Status, close_gripper, move_to, open_gripper
@@ -162,7 +163,7 @@ def far_end(env: ToolEnv, part_id: str, away_from: ArrayLike, *, inset: float = 
     vertices = np.asarray(part_world_mesh(env, part_id).vertices)
     centre = vertices.mean(axis=0)
     axis = np.linalg.eigh(np.cov((vertices - centre).T))[1][:, 2]
-    if (_point(away_from, "away_from") - centre) @ axis > 0:
+    if (checks.point(away_from, "away_from") - centre) @ axis > 0:
         axis = -axis
     extent = float(((vertices - centre) @ axis).max())
     return centre + max(extent - inset, 0.0) * axis
