@@ -10,7 +10,6 @@ it stands in the list: the ranking is invariant to the order of the parts.
 
 from __future__ import annotations
 
-import math
 import time
 import zlib
 from collections.abc import Mapping, Sequence
@@ -19,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from ..errors import InputError
 from ..superquadric import FitOptions, Superquadric, fit
 from .align import Cloud, prepare_cloud
@@ -72,18 +72,7 @@ class Prepared:
 
 def check_points(points: ArrayLike, what: str) -> np.ndarray:
     """(k, 3) float64 points, finite, at least :data:`MIN_POINTS`; InputError naming ``what`` otherwise."""
-    try:
-        out = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: points must be an (n, 3) array of numbers") from None
-    if out.ndim != 2 or out.shape[1] != 3:
-        raise InputError(f"{what}: points must be an (n, 3) array, got shape {out.shape}")
-    bad = ~np.isfinite(out).all(axis=1)
-    if bad.any():
-        raise InputError(
-            f"{what}: {int(bad.sum())} of {len(out)} points are not finite (NaN or inf), first at row "
-            f"{int(np.argmax(bad))}"
-        )
+    out = checks.points(points, context=what)
     if len(out) < MIN_POINTS:
         raise InputError(f"{what}: {len(out)} points; at least {MIN_POINTS} are needed to fit a superquadric")
     return out
@@ -221,18 +210,8 @@ def attachment_lists(
 
 
 def check_top(top: object) -> int | None:
-    if top is None:
-        return None
-    if isinstance(top, bool) or not isinstance(top, (int, np.integer)) or top < 1:
-        raise InputError(f"top must be an integer >= 1 or None, got {top!r}")
-    return int(top)
+    return checks.integer(top, "top", ge=1, optional=True)
 
 
 def check_scale(value: object) -> float:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"reference_scale must be a number > 0, got {value!r}") from None
-    if not math.isfinite(number) or number <= 0:
-        raise InputError(f"reference_scale must be finite and > 0, got {value!r}")
-    return number
+    return checks.positive(value, "reference_scale", finite=True)

@@ -21,17 +21,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from .. import _json
 from ..errors import InputError
 
 
 def _finite_vector(value: ArrayLike, size: int, what: str) -> np.ndarray:
-    try:
-        out = np.array(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be {size} numbers, got {value!r}") from None
-    if out.shape != (size,) or not np.all(np.isfinite(out)):
-        raise InputError(f"{what} must be {size} finite numbers, got {value!r}")
+    out = checks.vector(value, what, size)
     out.setflags(write=False)
     return out
 
@@ -52,13 +48,7 @@ class Weights:
 
     def __post_init__(self) -> None:
         for name in ("shape", "scale", "ratio", "attachment"):
-            value = getattr(self, name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"Weights.{name} must be a number >= 0, got {value!r}") from None
-            if not math.isfinite(number) or number < 0.0:
-                raise InputError(f"Weights.{name} must be finite and >= 0, got {value!r}")
+            number = checks.non_negative(getattr(self, name), f"Weights.{name}", finite=True)
             object.__setattr__(self, name, number)
         if not any((self.shape, self.scale, self.ratio, self.attachment)):
             raise InputError(
@@ -131,12 +121,7 @@ class Attachment:
             raise InputError(f"{where}: polarity must be one of 'N', 'S', 1, -1; got {self.polarity!r}")
         strength = self.strength
         if strength is not None:
-            try:
-                strength = float(strength)
-            except (TypeError, ValueError):
-                raise InputError(f"{where}: strength must be a number [N], got {self.strength!r}") from None
-            if not math.isfinite(strength) or strength <= 0.0:
-                raise InputError(f"{where}: strength must be finite and > 0 [N], got {self.strength!r}")
+            strength = checks.positive(strength, f"{where}: strength", unit="N", finite=True)
         if not isinstance(self.name, str):
             raise InputError(f"{where}: name must be a string, got {self.name!r}")
         object.__setattr__(self, "position", position)

@@ -4,20 +4,21 @@ A check takes the value, the field path relative to the dataclass being built (`
 ``"magnets[0].axis"``) and the admissible range; it returns the coerced value (floats, tuples) or raises
 :class:`ScenarioError`. The loader prefixes the path with where the dataclass sits in the file
 (``parts[2].magnets[0].polarity``) and adds the file and line, so one error message tells the user where to
-look and what would be valid.
+look and what would be valid. The number tests and bounds are the API checks' (:mod:`toolmacgyver._checks`);
+the errors here add the file, line and field path.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-import numbers
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from .._checks import bounds_text, in_bounds, is_integer, is_number
 from ..errors import InputError
 
 __all__ = ["ScenarioError"]
@@ -118,21 +119,6 @@ def suggestion(word: str, choices: Iterable[str]) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
-def _bounds_text(gt: float | None, ge: float | None, lt: float | None, le: float | None) -> str:
-    lower = f"> {gt:g}" if gt is not None else f">= {ge:g}" if ge is not None else ""
-    upper = f"< {lt:g}" if lt is not None else f"<= {le:g}" if le is not None else ""
-    return " and ".join(bound for bound in (lower, upper) if bound)
-
-
-def _in_bounds(x: float, gt: float | None, ge: float | None, lt: float | None, le: float | None) -> bool:
-    return (
-        (gt is None or x > gt)
-        and (ge is None or x >= ge)
-        and (lt is None or x < lt)
-        and (le is None or x <= le)
-    )
-
-
 def real(
     value: Any,
     path: str,
@@ -143,22 +129,22 @@ def real(
     le: float | None = None,
 ) -> float:
     """A finite number (int or float, not bool) within the given bounds, as float."""
-    bounds = _bounds_text(gt, ge, lt, le)
+    bounds = bounds_text(gt=gt, ge=ge, lt=lt, le=le)
     allowed = f"a number {bounds}".strip()
-    if not _is_number(value):
+    if not is_number(value):
         raise ScenarioError(f"expected a number, got {_describe(value)}", path=path, allowed=allowed)
     x = float(value)
-    if not math.isfinite(x) or not _in_bounds(x, gt, ge, lt, le):
+    if not math.isfinite(x) or not in_bounds(x, gt=gt, ge=ge, lt=lt, le=le):
         raise ScenarioError(f"got {x:g}", path=path, allowed=allowed)
     return x
 
 
 def integer(value: Any, path: str, *, ge: int | None = None, le: int | None = None) -> int:
     """An integer (not bool) within the given bounds."""
-    allowed = f"an integer {_bounds_text(None, ge, None, le)}".strip()
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or type(value).__name__ == "bool_":
+    allowed = f"an integer {bounds_text(ge=ge, le=le)}".strip()
+    if not is_integer(value):
         raise ScenarioError(f"expected an integer, got {_describe(value)}", path=path, allowed=allowed)
-    if not _in_bounds(value, None, ge, None, le):
+    if not in_bounds(value, ge=ge, le=le):
         raise ScenarioError(f"got {value}", path=path, allowed=allowed)
     return int(value)
 
@@ -195,7 +181,7 @@ def vector(
     le: float | None = None,
 ) -> tuple[float, ...]:
     """A list of ``n`` finite numbers, each within the given bounds, as a tuple of floats."""
-    bounds = _bounds_text(gt, ge, lt, le)
+    bounds = bounds_text(gt=gt, ge=ge, lt=lt, le=le)
     allowed = f"a list of {n} numbers" + (f", each {bounds}" if bounds else "")
     if (
         isinstance(value, str | bytes | Mapping)
@@ -207,18 +193,13 @@ def vector(
         raise ScenarioError(f"got {len(value)} values: {list(value)!r}", path=path, allowed=allowed)
     out = []
     for i, item in enumerate(value):
-        if not _is_number(item):
+        if not is_number(item):
             raise ScenarioError(f"item {i} is {_describe(item)}", path=path, allowed=allowed)
         x = float(item)
-        if not math.isfinite(x) or not _in_bounds(x, gt, ge, lt, le):
+        if not math.isfinite(x) or not in_bounds(x, gt=gt, ge=ge, lt=lt, le=le):
             raise ScenarioError(f"item {i} is {x:g}", path=path, allowed=allowed)
         out.append(x)
     return tuple(out)
-
-
-def _is_number(item: Any) -> bool:
-    """int, float or a numpy scalar of either; never a bool."""
-    return isinstance(item, numbers.Real) and not isinstance(item, bool) and type(item).__name__ != "bool_"
 
 
 def interval(value: Any, path: str) -> tuple[float, float]:

@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from ..errors import InputError
 from . import _implicit, _init, _search
 from ._rotation import so3_exp
@@ -158,12 +159,7 @@ def _clean(points: ArrayLike) -> np.ndarray:
             f"points must be real numbers (float or int), got dtype {np.asarray(points).dtype}"
             + (": a point cloud has no imaginary part" if kind == "c" else "")
         )
-    try:
-        cloud = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise InputError(f"points must be an (n, 3) array of numbers: {error}") from error
-    if cloud.ndim != 2 or cloud.shape[1] != 3:
-        raise InputError(f"points must be an (n, 3) array, got shape {cloud.shape}")
+    cloud = checks.points(points, finite=False)
     finite = np.isfinite(cloud).all(axis=1)
     if not finite.all():
         cloud = cloud[finite]

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from ..errors import InputError
+from .. import _checks as checks
 from .model import Superquadric
 
 CHAMFER_SAMPLES = 20_000
@@ -15,10 +15,7 @@ relative Chamfer distance of about 0.007 (the sampling floor)."""
 
 
 def _cloud(points: ArrayLike, name: str) -> np.ndarray:
-    out = np.asarray(points, dtype=np.float64)
-    if out.ndim != 2 or out.shape[1] != 3 or len(out) == 0:
-        raise InputError(f"{name} must be a non-empty (n, 3) array, got shape {out.shape}")
-    return out
+    return checks.points(points, name, finite=False, min_count=1)
 
 
 def chamfer_distance(a_points: ArrayLike, b_points: ArrayLike) -> float:

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import beta
 
+from .. import _checks as checks
 from ..errors import InputError
 from . import _implicit
 from ._rotation import (
@@ -166,10 +167,7 @@ class Superquadric:
         if len(given) > 1:
             raise InputError(f"give at most one of quat_wxyz, rotation, euler_zyx; got {', '.join(given)}")
         if quat_wxyz is not None:
-            q = _vector(quat_wxyz, 4, "quat_wxyz")
-            if np.linalg.norm(q) < 1e-9:
-                raise InputError(f"quat_wxyz must be non-zero, got {q.tolist()}")
-            matrix = matrix_from_quat_wxyz(q)
+            matrix = matrix_from_quat_wxyz(checks.nonzero(quat_wxyz, "quat_wxyz", 4))
         elif euler_zyx is not None:
             matrix = matrix_from_euler_zyx(_vector(euler_zyx, 3, "euler_zyx"))
         elif rotation is not None:
@@ -301,7 +299,4 @@ class Superquadric:
 
 
 def _points(points: ArrayLike) -> np.ndarray:
-    out = np.asarray(points, dtype=np.float64)
-    if out.ndim != 2 or out.shape[1] != 3:
-        raise InputError(f"points must be an (n, 3) array, got shape {out.shape}")
-    return out
+    return checks.points(points, finite=False)
