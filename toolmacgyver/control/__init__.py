@@ -12,6 +12,7 @@ Every motion returns a :class:`MotionResult`; physical failures (unreachable, re
 ``ok=False`` with a reason, never exceptions.
 """
 
+from .arm import Arm as Arm
 from .attaching import attach as attach
 from .attaching import held_attachment as held_attachment
 from .attaching import plan_pick_for_attach as plan_pick_for_attach
@@ -28,15 +29,12 @@ from .grasping import plan_grasp as plan_grasp
 from .ik import ArmIK as ArmIK
 from .ik import IKOptions as IKOptions
 from .ik import IKResult as IKResult
-from .motions import Arm as Arm
-from .motions import MotionResult as MotionResult
-from .motions import Status as Status
 from .motions import close_gripper as close_gripper
 from .motions import make_env as make_env
 from .motions import move_to as move_to
 from .motions import open_gripper as open_gripper
-from .motions import plan_path as plan_path
-from .motions import waypoints as waypoints
+from .paths import plan_path as plan_path
+from .paths import waypoints as waypoints
 from .pose import Pose as Pose
 from .pose import frame_from_axes as frame_from_axes
 from .primitives import far_end as far_end
@@ -45,6 +43,8 @@ from .primitives import pick as pick
 from .primitives import pick_tool as pick_tool
 from .primitives import release as release
 from .primitives import tool_parts as tool_parts
+from .results import MotionResult as MotionResult
+from .results import Status as Status
 
 __all__ = [
     "CONTROLLER_DIR",

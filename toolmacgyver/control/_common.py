@@ -4,8 +4,9 @@
 from __future__ import annotations
 
 from ..sim.boundary import ToolEnv
-from .motions import Arm, MotionResult
+from .arm import Arm
 from .pose import Pose
+from .results import MotionResult
 
 #: Speed of the last, slow part of an approach [m/s] (descending onto a part, closing in on a magnet).
 SLOW_SPEED = 0.06

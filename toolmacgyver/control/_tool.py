@@ -6,9 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.boundary import ToolEnv
+from .arm import CLOSE, Arm
 from .grasping import part_world_mesh
-from .motions import CLOSE, Arm, MotionResult, Status, move_to
+from .motions import move_to
 from .primitives import tool_parts
+from .results import MotionResult, Status
 
 #: Every test first lifts the tool straight up until the grip is this high [m] above the table top (at least
 #: LIFT_CLEAR_MIN [m] up), at LIFT_CLEAR_SPEED [m/s], so that turning it for the test cannot sweep the action

@@ -12,9 +12,11 @@ from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _stage
+from .arm import CLOSE, Arm
 from .grasping import GraspPlan, part_world_mesh, plan_grasp
-from .motions import CLOSE, Arm, MotionResult, Status, move_to
+from .motions import move_to
 from .pose import Pose
+from .results import MotionResult, Status
 
 #: The held magnet starts its final approach this far [m] out along the target's axis.
 STANDOFF = 0.04

@@ -19,8 +19,8 @@ from .. import _checks as checks
 from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
-from .motions import Status
 from .pose import Pose, frame_from_axes
+from .results import Status
 
 #: Room left on each side of a part between it and the open fingers [m].
 FINGER_CLEARANCE = 0.006

@@ -20,9 +20,11 @@ from .. import _checks as checks
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _stage, _stage_entry
+from .arm import CLOSE, OPEN, Arm
 from .attaching import attach
 from .grasping import GraspPlan, approach_tilt, part_world_mesh, plan_grasp
-from .motions import CLOSE, OPEN, Arm, MotionResult, Status, close_gripper, move_to, open_gripper
+from .motions import close_gripper, move_to, open_gripper
+from .results import MotionResult, Status
 
 #: A pick has lifted the part when it rose at least this fraction of the commanded lift.
 LIFT_FRACTION = 0.8
