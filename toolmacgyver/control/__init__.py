@@ -13,9 +13,9 @@ Every motion returns a :class:`MotionResult`; physical failures (unreachable, re
 """
 
 from .arm import Arm as Arm
+from .attach_planning import held_attachment as held_attachment
+from .attach_planning import plan_pick_for_attach as plan_pick_for_attach
 from .attaching import attach as attach
-from .attaching import held_attachment as held_attachment
-from .attaching import plan_pick_for_attach as plan_pick_for_attach
 from .controller import CONTROLLER_DIR as CONTROLLER_DIR
 from .controller import CONTROLLER_NAME as CONTROLLER_NAME
 from .controller import MinkArmIK as MinkArmIK

@@ -1,27 +1,36 @@
 """Bringing a held part's attachment point to a point on another part until magnets engage (or refuse, or
-never meet): the magnet-attachment motion of the build (paper, section V.C)."""
+never meet): the magnet-attachment motion of the build (paper, section V.C).
+
+Its planning, which moves nothing (the attachment point, the pose off the target, the grasps that allow it),
+is :mod:`toolmacgyver.control.attach_planning`; its names are importable from here too.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _checks as checks
-from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
 from ._common import SLOW_SPEED, _arm, _part_pose, _stage
 from .arm import CLOSE, Arm
-from .grasping import GraspPlan, part_world_mesh, plan_grasp
+from .attach_planning import CARRY_CLEARANCE as CARRY_CLEARANCE
+from .attach_planning import GRASP_STATIONS as GRASP_STATIONS
+from .attach_planning import OVERSHOOT as OVERSHOOT
+from .attach_planning import SAME_GRASP_TOL as SAME_GRASP_TOL
+from .attach_planning import STANDOFF as STANDOFF
+from .attach_planning import TWIST_STEPS_DEG as TWIST_STEPS_DEG
+from .attach_planning import _plan_attach_pose, _site_for
+from .attach_planning import held_attachment as held_attachment
+from .attach_planning import plan_pick_for_attach as plan_pick_for_attach
 from .motions import move_to
 from .pose import Pose
 from .results import MotionResult, Status
 
-#: The held magnet starts its final approach this far [m] out along the target's axis.
-STANDOFF = 0.04
-#: How far past the target point the approach goes before it gives up [m].
-OVERSHOOT = 0.008
 #: Integral gain (per step), bound [m] and settling tolerance [m] of the held-point servo, and how many
 #: steps it may take to settle at the standoff.
 SERVO_GAIN = 0.4
@@ -35,28 +44,6 @@ CARRY_TOL = 0.015
 CARRY_ANGLE_TOL = 0.06
 #: Steps the arm holds still once the magnets are seated.
 SEAT_STEPS = 4
-#: A carried part keeps at least this clearance [m] above the table.
-CARRY_CLEARANCE = 0.002
-#: Rotations of the held part about the magnet axis that are tried, in [deg] from the best one.
-TWIST_STEPS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
-#: Where along the held part's length a grasp may be (fractions of its half length from the middle,
-#: middle first): when the middle grasp leaves the attachment out of reach, the hand takes the part elsewhere.
-GRASP_STATIONS = (0.0, -0.35, 0.35, -0.7, 0.7)
-#: Two grasps closer than this (metres and radians alike: 1 mm, 0.06 deg) are the same grasp.
-SAME_GRASP_TOL = 1e-3
-
-
-def held_attachment(env: ToolEnv, part_id: str, point: int | ArrayLike, axis: ArrayLike | None = None):
-    """(point (3,), outward axis (3,)) in the frame of ``part_id``: magnet ``point`` (an index) or a given point."""
-    spec = env.parts[part_id].spec
-    if isinstance(point, int | np.integer):
-        if not 0 <= int(point) < len(spec.magnets):
-            raise InputError(f"part {part_id} has {len(spec.magnets)} magnet(s); got magnet index {point}")
-        magnet = spec.magnets[int(point)]
-        return np.asarray(magnet.position, dtype=float), checks.direction(magnet.axis, "magnet axis")
-    if axis is None:
-        raise InputError("an attachment point without a magnet index needs its outward axis (held_axis)")
-    return checks.point(point, "held_point"), checks.direction(axis, "held_axis")
 
 
 def attach(
@@ -103,16 +90,10 @@ def attach(
     """
     arm = _arm(env, arm)
     record = arm.record()
-    for pid in (held_part, target_part):
-        if pid not in env.parts:
-            raise InputError(f"unknown part {pid!r}; the scene has: {', '.join(env.parts)}")
-    if held_part == target_part:
-        raise InputError(f"held_part and target_part are both {held_part!r}")
+    _check_pair(env, held_part, target_part)
     point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
-    goal_point, goal_axis = (
-        checks.point(target_point, "target_point"),
-        checks.direction(target_axis, "target_axis"),
-    )
+    goal_point = checks.point(target_point, "target_point")
+    goal_axis = checks.direction(target_axis, "target_axis")
     if arm.held != held_part:
         return record.result(Status.GRASP_FAILED, f"part {held_part} is not in the hand (holding {arm.held})")
     if _engaged_between(env, held_part, target_part):
@@ -130,12 +111,29 @@ def attach(
             f"point {standoff * 100:.0f} cm off the target on part {target_part}",
         )
     part_at_standoff, raised = plan
-    site_at = _site_for(part_at_standoff, site_from_part)
-    # Carry high (up, across, down), so the held part clears everything on the table on the way.
-    height = max(world_from_site.position[2], site_at.position[2]) + CARRY_HEIGHT
-    up = Pose([*world_from_site.position[:2], height], world_from_site.quat_wxyz)
-    across = Pose([*site_at.position[:2], height], site_at.quat_wxyz)
     stages: list = []
+    failed = _carry(env, arm, record, world_from_site, _site_for(part_at_standoff, site_from_part), stages)
+    if failed:
+        return failed
+    servo = _HeldPointServo(env, held_part, point_part, site_from_part)
+    approach = _Approach(part_at_standoff, goal_axis, standoff, approach_speed, timeout)
+    return _final_approach(env, arm, record, servo, target_part, approach, stages=stages, raised=raised)
+
+
+def _check_pair(env: ToolEnv, held_part: str, target_part: str) -> None:
+    for pid in (held_part, target_part):
+        if pid not in env.parts:
+            raise InputError(f"unknown part {pid!r}; the scene has: {', '.join(env.parts)}")
+    if held_part == target_part:
+        raise InputError(f"held_part and target_part are both {held_part!r}")
+
+
+def _carry(env: ToolEnv, arm: Arm, record, start: Pose, site_at: Pose, stages: list) -> MotionResult | None:
+    """Carry the held part from the grip site at ``start`` to ``site_at`` high (up, across, down), so that it
+    clears everything on the table on the way, and align there slowly; the failed stage's result, or None."""
+    height = max(start.position[2], site_at.position[2]) + CARRY_HEIGHT
+    up = Pose([*start.position[:2], height], start.quat_wxyz)
+    across = Pose([*site_at.position[:2], height], site_at.quat_wxyz)
     for name, pose, speed in (
         ("lift", up, None),
         ("carry", across, None),
@@ -149,44 +147,67 @@ def attach(
         failed = _stage(record, name, moved, stages)
         if failed:
             return failed
-    # Final approach along -axis, a few millimetres per step, until an event decides. The held point is
-    # servoed: its measured offset (the carried part sags in the hand) is integrated into the command.
-    # After the magnets engage, the approach goes on to the target point, so the joint is seated.
-    servo = _HeldPointServo(env, held_part, point_part)
+    return None
+
+
+@dataclass(frozen=True)
+class _Approach:
+    """The final approach of an attachment: from the held part's pose ``start`` [world] at the standoff along
+    ``-goal_axis`` (3,) [world], ``standoff`` [m] and OVERSHOOT past it, at ``speed`` [m/s], for at most
+    ``timeout`` [s] of simulated time."""
+
+    start: Pose
+    goal_axis: np.ndarray
+    standoff: float
+    speed: float
+    timeout: float
+
+
+def _final_approach(
+    env: ToolEnv,
+    arm: Arm,
+    record,
+    servo: _HeldPointServo,
+    target_part: str,
+    approach: _Approach,
+    *,
+    stages: list,
+    raised: float,
+) -> MotionResult:
+    """The held part's final approach, a few millimetres per step, until an event decides: the magnets
+    engage (and are seated), refuse, or never meet.
+
+    The held point is servoed: its measured offset (the carried part sags in the hand) is integrated into the
+    command. After the magnets engage, the approach goes on to the target point, so the joint is seated.
+    """
+    held_part, start, standoff, goal_axis = (
+        servo.part_id,
+        approach.start,
+        approach.standoff,
+        approach.goal_axis,
+    )
     for _ in range(SERVO_SETTLE_STEPS):
-        arm.step(_site_for(servo.corrected(part_at_standoff), site_from_part), CLOSE)
+        arm.step(servo.site_command(start), CLOSE)
         if servo.error < SERVO_TOL:
             break
     travel = standoff + OVERSHOOT
-    steps = int(np.ceil(travel / (approach_speed * arm.controller.period)))
-    max_steps = max(steps, int(np.ceil(timeout / arm.controller.period)))
-    start, engaged_at = part_at_standoff, None
+    steps = int(np.ceil(travel / (approach.speed * arm.controller.period)))
+    max_steps = max(steps, int(np.ceil(approach.timeout / arm.controller.period)))
+    engaged_at = None
     for k in range(max_steps):
         fraction = min(1.0, (k + 1) / steps)
         if engaged_at is not None:
             fraction = min(fraction, standoff / travel)
         part_pose = start.translated(-fraction * travel * goal_axis)
-        arm.step(_site_for(servo.corrected(part_pose), site_from_part), CLOSE)
+        arm.step(servo.site_command(part_pose), CLOSE)
         outcome = _approach_outcome(env, record, held_part, target_part)
         if outcome == "engaged" and engaged_at is None:
             engaged_at = k
         if engaged_at is not None and (fraction >= standoff / travel or k - engaged_at > steps):
-            for _ in range(SEAT_STEPS):  # let the weld settle before anyone moves
-                arm.step(arm.commanded_pose, CLOSE)
-            stages.append({"stage": "approach", "ok": True, "status": "ok", "reason": "ok", "steps": k + 1})
-            if not _engaged_between(env, held_part, target_part):
-                return record.result(
-                    Status.BROKE,
-                    f"the joint of {held_part} and {target_part} let go while seating",
-                    stages=stages,
-                    raised=raised,
-                )
-            return record.result(
-                Status.OK, stages=stages, raised=raised, **_engagement_details(env, held_part, target_part)
-            )
+            parts = (held_part, target_part)
+            return _seat(env, arm, record, parts, stages=stages, raised=raised, steps=k + 1)
         if outcome == "refused":
-            back = arm.commanded_pose.translated(standoff * goal_axis)
-            move_to(env, back, gripper=CLOSE, arm=arm)
+            _back_off(env, arm, standoff * goal_axis)
             return record.result(
                 Status.REFUSED,
                 f"like poles of parts {held_part} and {target_part} repel",
@@ -200,8 +221,7 @@ def attach(
                 stages=stages,
             )
     gap = _closest_magnets(env, held_part, target_part)
-    back = arm.commanded_pose.translated(standoff * goal_axis)
-    move_to(env, back, gripper=CLOSE, arm=arm)
+    _back_off(env, arm, standoff * goal_axis)
     return record.result(
         Status.TIMEOUT,
         f"no magnets of {held_part} and {target_part} engaged; closest pair {gap * 100:.1f} cm apart",
@@ -211,13 +231,39 @@ def attach(
     )
 
 
+def _seat(
+    env: ToolEnv, arm: Arm, record, parts: tuple[str, str], *, stages: list, raised: float, steps: int
+) -> MotionResult:
+    """Hold still while the engaged weld settles; the attachment's result (BROKE if the joint let go)."""
+    held_part, target_part = parts
+    for _ in range(SEAT_STEPS):  # let the weld settle before anyone moves
+        arm.step(arm.commanded_pose, CLOSE)
+    stages.append({"stage": "approach", "ok": True, "status": "ok", "reason": "ok", "steps": steps})
+    if not _engaged_between(env, held_part, target_part):
+        return record.result(
+            Status.BROKE,
+            f"the joint of {held_part} and {target_part} let go while seating",
+            stages=stages,
+            raised=raised,
+        )
+    return record.result(
+        Status.OK, stages=stages, raised=raised, **_engagement_details(env, held_part, target_part)
+    )
+
+
+def _back_off(env: ToolEnv, arm: Arm, offset: np.ndarray) -> None:
+    """Move the hand back by ``offset`` (3,) [m, world] from its commanded pose (an approach that failed)."""
+    move_to(env, arm.commanded_pose.translated(offset), gripper=CLOSE, arm=arm)
+
+
 class _HeldPointServo:
     """Integral correction of where a held part's attachment point really is: a part carried at arm's
     length sags in the hand (the grasp weld and the joint servos are stiff, not rigid), by millimetres,
     which is as much as the magnets' capture distance allows."""
 
-    def __init__(self, env: ToolEnv, part_id: str, point_part: np.ndarray):
+    def __init__(self, env: ToolEnv, part_id: str, point_part: np.ndarray, site_from_part: Pose):
         self.env, self.part_id, self.point_part = env, part_id, point_part
+        self.site_from_part = site_from_part
         self.offset = np.zeros(3)
         self.error = np.inf
         self._last: Pose | None = None
@@ -235,120 +281,9 @@ class _HeldPointServo:
         self._last = desired
         return desired.translated(self.offset)
 
-
-def plan_pick_for_attach(
-    env: ToolEnv,
-    held_part: str,
-    held_point: int | ArrayLike,
-    target_point: ArrayLike,
-    target_axis: ArrayLike,
-    *,
-    held_axis: ArrayLike | None = None,
-    standoff: float = STANDOFF,
-    arm: Arm | None = None,
-) -> GraspPlan:
-    """Grasps of ``held_part`` (lying still) from which :func:`attach` can make this attachment.
-
-    A person picks a handle where the joint can then be made: the grasps of :func:`plan_grasp` at the
-    stations of :data:`GRASP_STATIONS` along the part (middle first) are kept, in that order, when the arm
-    reaches them and, holding the part that way, reaches a pose that puts the attachment point ``standoff``
-    off the target (the check :func:`attach` makes after the pick). Planning only: nothing moves.
-
-    Returns
-    -------
-    GraspPlan
-        ``ok`` with the feasible options; else the grasp planner's failure (``GRASP_FAILED``: the part cannot
-        be held) or ``UNREACHABLE`` (it can, but from no grasp is the attachment within reach).
-    """
-    arm = _arm(env, arm)
-    point_part, axis_part = held_attachment(env, held_part, held_point, held_axis)
-    goal_point, goal_axis = (
-        checks.point(target_point, "target_point"),
-        checks.direction(target_axis, "target_axis"),
-    )
-    world_from_part = _part_pose(env, held_part)
-    vertices = np.asarray(part_world_mesh(env, held_part).vertices)[:, :2]
-    centre = vertices.mean(axis=0)
-    _, vectors = np.linalg.eigh(np.cov((vertices - centre).T))
-    major = vectors[:, 1]
-    half_length = 0.5 * float(np.ptp((vertices - centre) @ major))
-    feasible, first, seen = [], None, []
-    for station in GRASP_STATIONS:
-        near = np.array([*(centre + station * half_length * major), world_from_part.position[2]])
-        plan = plan_grasp(env, held_part, near=near, current=arm.site_pose)
-        first = first or plan
-        if not plan.ok:
-            # judged at the middle: a part narrower elsewhere (a neck, a lip) is not yet taken there
-            return plan
-        for pose, approach in plan.options:
-            if any(max(pose.distance(p)) < SAME_GRASP_TOL for p in seen):
-                continue  # a station clipped to the end of the part gives the grasp of the one before
-            seen.append(pose)
-            if not (arm.reach(approach).converged and arm.reach(pose).converged):
-                continue
-            site_from_part = pose.inverse().compose(world_from_part)
-            if _plan_attach_pose(
-                env, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
-            ):
-                feasible.append((pose, approach))
-        if feasible:
-            return GraspPlan(
-                held_part, Status.OK, "ok", tuple(feasible), width=first.width, height=first.height
-            )
-    return GraspPlan(
-        held_part,
-        Status.UNREACHABLE,
-        f"from none of {len(seen)} grasps of part {held_part} can the arm bring its attachment "
-        f"point {standoff * 100:.0f} cm off the target",
-        width=first.width,
-        height=first.height,
-    )
-
-
-def _site_for(world_from_part: Pose, site_from_part: Pose) -> Pose:
-    return world_from_part.compose(site_from_part.inverse())
-
-
-def _plan_attach_pose(
-    env: ToolEnv, arm, held_part, site_from_part, point_part, axis_part, goal_point, goal_axis, standoff
-):
-    """A reachable pose of the held part with its attachment point ``standoff`` out along ``goal_axis``,
-    its axis along ``-goal_axis``, twisted about it so the gripper stays as upright as it can; the part is
-    raised to clear the table."""
-    # Base alignment: the shortest rotation taking the current held axis to -goal_axis.
-    current = _part_pose(env, held_part)
-    axis_world = current.rotation @ axis_part
-    align = _rotation_between(axis_world, -goal_axis)
-    table = float(env.table_offset[2]) + CARRY_CLEARANCE
-    vertices = np.asarray(env.parts[held_part].mesh.vertices)
-    candidates = []
-    for twist in TWIST_STEPS_DEG:
-        rotation = rotations.matrix_from_axis_angle(goal_axis, np.radians(twist)) @ align @ current.rotation
-        origin = goal_point + standoff * goal_axis - rotation @ point_part
-        lowest = float((vertices @ rotation.T)[:, 2].min() + origin[2])
-        raised = max(0.0, table - lowest)
-        part_pose = Pose.from_matrix(origin + np.array([0.0, 0.0, raised]), rotation)
-        site = _site_for(part_pose, site_from_part)
-        upright = float(-site.rotation[2, 2])  # 1 when the gripper points straight down
-        candidates.append((-upright, abs(twist), part_pose, raised, site))
-    candidates.sort(key=lambda c: (round(c[0], 3), c[1]))
-    for _, _, part_pose, raised, site in candidates:
-        if (
-            arm.reach(site).converged
-            and arm.reach(site.translated(-(standoff + OVERSHOOT) * goal_axis)).converged
-        ):
-            return part_pose, raised
-    return None
-
-
-def _rotation_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    u, v = u / np.linalg.norm(u), v / np.linalg.norm(v)
-    cross, dot = np.cross(u, v), float(u @ v)
-    if dot < -1 + 1e-9:
-        perpendicular = np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0])
-        return rotations.matrix_from_axis_angle(perpendicular / np.linalg.norm(perpendicular), np.pi)
-    skew = np.array([[0, -cross[2], cross[1]], [cross[2], 0, -cross[0]], [-cross[1], cross[0], 0]])
-    return np.eye(3) + skew + skew @ skew / (1 + dot)
+    def site_command(self, desired: Pose) -> Pose:
+        """The grip-site pose to command so the held point ends where the part pose ``desired`` puts it."""
+        return _site_for(self.corrected(desired), self.site_from_part)
 
 
 def _pairs_between(env: ToolEnv, a: str, b: str):

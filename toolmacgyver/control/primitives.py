@@ -24,6 +24,7 @@ from .arm import CLOSE, OPEN, Arm
 from .attaching import attach
 from .grasping import GraspPlan, approach_tilt, part_world_mesh, plan_grasp
 from .motions import close_gripper, move_to, open_gripper
+from .pose import Pose
 from .results import MotionResult, Status
 
 #: A pick has lifted the part when it rose at least this fraction of the commanded lift.
@@ -60,14 +61,7 @@ def pick(
     plan = grasp or plan_grasp(env, part_id, near=near, current=arm.site_pose)
     if not plan.ok:
         return record.result(plan.status, plan.reason, width=plan.width)
-    reachable = next(
-        (
-            (pose, approach)
-            for pose, approach in plan.options
-            if arm.reach(approach).converged and arm.reach(pose).converged
-        ),
-        None,
-    )
+    reachable = _first_reachable(arm, plan)
     if reachable is None:
         return record.result(
             Status.UNREACHABLE,
@@ -84,18 +78,7 @@ def pick(
         failed = _stage(record, name, result, stages)
         if failed:
             return failed
-    closed = close_gripper(env, arm=arm)
-    grasped = arm.held == part_id
-    stages.append(
-        {
-            "stage": "close",
-            "ok": grasped,
-            "status": (Status.OK if grasped else Status.GRASP_FAILED).value,
-            "reason": "ok",
-            "steps": closed.steps,
-        }
-    )
-    if not grasped:
+    if not _close_on(env, arm, part_id, stages):
         return record.result(
             Status.GRASP_FAILED,
             f"the fingers did not both touch part {part_id} (holding {arm.held})",
@@ -123,6 +106,34 @@ def pick(
         grasp_position=pose.position.tolist(),
         grasp_tilt_deg=float(np.degrees(approach_tilt(pose))),
     )
+
+
+def _first_reachable(arm: Arm, plan: GraspPlan) -> tuple[Pose, Pose] | None:
+    """The first (grasp pose, approach pose) of ``plan`` whose approach and grasp the arm reaches, or None."""
+    return next(
+        (
+            (pose, approach)
+            for pose, approach in plan.options
+            if arm.reach(approach).converged and arm.reach(pose).converged
+        ),
+        None,
+    )
+
+
+def _close_on(env: ToolEnv, arm: Arm, part_id: str, stages: list) -> bool:
+    """Close the fingers (a ``"close"`` stage in ``stages``); whether the grasp assist took ``part_id``."""
+    closed = close_gripper(env, arm=arm)
+    grasped = arm.held == part_id
+    stages.append(
+        {
+            "stage": "close",
+            "ok": grasped,
+            "status": (Status.OK if grasped else Status.GRASP_FAILED).value,
+            "reason": "ok",
+            "steps": closed.steps,
+        }
+    )
+    return grasped
 
 
 def release(env: ToolEnv, *, retreat: float = 0.06, arm: Arm | None = None) -> MotionResult:
