@@ -1,11 +1,11 @@
 """Inverse kinematics of one arm with mink: a site (the gripper's grip site) to a world pose.
 
 The solver works on a kinematic copy of the environment's model: the chain of bodies and joints from the
-world to the site, nothing else (:func:`kinematic_chain`), in its own ``MjData`` (mink's ``Configuration``),
-so nothing it does touches the running simulation and its QP has the arm's few degrees of freedom rather than
-the scene's hundreds (every free part and bean is 6 more). A joint of the chain that is not an arm joint is
-frozen at the model's ``qpos0``; the arm's redundancy is resolved by a weak posture task towards a rest
-posture. "Did not converge" is a result (:class:`IKResult`), never an exception.
+world to the site, nothing else (:func:`~toolmacgyver.control.chain.kinematic_chain`), in its own ``MjData``
+(mink's ``Configuration``), so nothing it does touches the running simulation and its QP has the arm's few
+degrees of freedom rather than the scene's hundreds (every free part and bean is 6 more). A joint of the chain
+that is not an arm joint is frozen at the model's ``qpos0``; the arm's redundancy is resolved by a weak posture
+task towards a rest posture. "Did not converge" is a result (:class:`IKResult`), never an exception.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from .. import _checks as checks
 from ..errors import InputError
+from .chain import kinematic_chain
 from .pose import Pose
 
 
@@ -360,51 +361,3 @@ class ArmIK:
                 self.kinematics, {j: speed for j in self.joints}
             )
         return self._velocity_limits[speed]
-
-
-def kinematic_chain(model: mujoco.MjModel, site: str) -> mujoco.MjModel:
-    """A model of only what moves ``site``: the bodies from the world to the site's body, each with its
-    pose relative to its parent, its joints (type, anchor, axis, range, reference) and the site; unit
-    masses, no geoms. Its kinematics equal the full model's for any values of the chain's joints, and an
-    IK on it is as small as the arm."""
-    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-    if site_id < 0:
-        raise InputError(f"no site {site!r} in the model")
-    chain, body = [], int(model.site_bodyid[site_id])
-    while body != 0:
-        chain.append(body)
-        body = int(model.body_parentid[body])
-    spec = mujoco.MjSpec()
-    spec.compiler.degree = False
-    parent = spec.worldbody
-    kinds = {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)}
-    for body in reversed(chain):
-        new = parent.add_body(
-            name=model.body(body).name or f"body{body}",
-            pos=model.body_pos[body],
-            quat=model.body_quat[body],
-            mass=1.0,
-            inertia=[1e-3, 1e-3, 1e-3],
-            explicitinertial=True,
-        )
-        start, count = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-        for joint in range(start, start + count):
-            if int(model.jnt_type[joint]) not in kinds:
-                raise InputError(
-                    f"ArmIK: joint {model.joint(joint).name!r} between the world and site {site!r} is not a "
-                    "hinge or slide joint; the IK handles fixed-base chains of hinges and slides"
-                )
-            new.add_joint(
-                name=model.joint(joint).name or f"joint{joint}",
-                type=mujoco.mjtJoint(int(model.jnt_type[joint])),
-                pos=model.jnt_pos[joint],
-                axis=model.jnt_axis[joint],
-                range=model.jnt_range[joint],
-                limited=mujoco.mjtLimited.mjLIMITED_TRUE
-                if model.jnt_limited[joint]
-                else mujoco.mjtLimited.mjLIMITED_FALSE,
-                ref=float(model.qpos0[model.jnt_qposadr[joint]]),
-            )
-        parent = new
-    parent.add_site(name=site, pos=model.site_pos[site_id], quat=model.site_quat[site_id])
-    return spec.compile()
