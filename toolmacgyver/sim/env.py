@@ -8,31 +8,9 @@ task registers. robosuite registers every subclass of its environments by class 
 ``robosuite.make("ToolConstructionHammer", robots="Panda")`` works once :mod:`toolmacgyver` is imported. The
 lifecycle follows robosuite's (``_load_model``, ``_setup_references``, ``_setup_observables``,
 ``_reset_internal``, ``reward``, ``_check_success``); the magnets act on every physics substep (see
-:mod:`toolmacgyver.sim.magnets`).
-
-Rewards follow robosuite's manipulation tasks (``Lift``, ``Stack``): sparse by default (``reward_scale`` on
-success, else 0) and staged with ``reward_shaping=True``. The env does not know which construction is being
-built (the planner chooses it at run time; ``grasp_component`` indexes the reference tool's components, not
-the parts), so the handle is the part the grasp assist holds (before a grasp, the nearest part with a magnet)
-and the attachment is the closest pair of opposite-pole magnets between the held part and another part (like
-poles never engage, so closing them leads nowhere). The stages, unnormalised, each stage's maximum at most
-the next one's minimum (``d`` distances [m]):
-
-=======  ===============================  ==============================================================
-stage    holds when                       unnormalised reward (constants of this module)
-=======  ===============================  ==============================================================
-reach    no part held                     REWARD_REACH * (1 - tanh(REACH_TANH * d_grip_site_to_part))
-grasp    the grasp assist holds a part    REWARD_GRASP + REWARD_APPROACH * (1 - tanh(MAGNET_TANH * d_mag))
-engaged  a magnet weld is on (any parts)  REWARD_ENGAGED + REWARD_PROGRESS * task progress (in [0, 1])
-success  ``_check_success()``             REWARD_SUCCESS
-=======  ===============================  ==============================================================
-
-i.e. reach [0, 0.25], grasp [0.5, 1.0], engaged [1.25, 2.0], success 2.25. Task progress is the fraction of
-the fixture's success threshold reached, as the task's fixture measures it (``Fixture.progress``: e.g. nail depth
-/ ``success_depth``, beans carried / ``success_beans``). A weld that breaks switches off, so the
-reward falls back to the grasp stage (and success is out of reach until the next reset). The reward is
-scaled by ``reward_scale / REWARD_SUCCESS``, so success gives ``reward_scale``; ``reward_scale=None`` leaves
-it unscaled.
+:mod:`toolmacgyver.sim.magnets`). The rewards, sparse or staged, are :mod:`toolmacgyver.sim.rewards`' (its
+constants are importable from here too), the object observables :mod:`toolmacgyver.sim.observables`' and
+the pieces of the scene's model (arena, magnets, welds) :mod:`toolmacgyver.sim.scene_model`'s.
 """
 
 from __future__ import annotations
@@ -43,25 +21,28 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
-from robosuite.models.arenas import TableArena
 from robosuite.models.tasks import ManipulationTask
-from robosuite.utils.mjcf_utils import new_element
-from robosuite.utils.observables import Observable, sensor
 
-from .. import rotations, tasks
+from .. import tasks
 from ..errors import InputError
-from . import boundary
+from . import boundary, rewards, scene_model
 from .fixtures import enable_sleeping
 from .grasp import GraspAssist
-from .magnets import WELD_SOLREF as WELD_SOLREF_VALUES
-from .magnets import Magnet, MagnetPair, MagnetSystem
+from .observables import object_observables
 from .parts import PartObject
+from .rewards import MAGNET_TANH as MAGNET_TANH
+from .rewards import REACH_TANH as REACH_TANH
+from .rewards import REWARD_APPROACH as REWARD_APPROACH
+from .rewards import REWARD_ENGAGED as REWARD_ENGAGED
+from .rewards import REWARD_GRASP as REWARD_GRASP
+from .rewards import REWARD_PROGRESS as REWARD_PROGRESS
+from .rewards import REWARD_REACH as REWARD_REACH
+from .rewards import REWARD_SUCCESS
+from .scene_model import WELD_SOLIMP as WELD_SOLIMP
+from .scene_model import WELD_SOLREF as WELD_SOLREF
 
 #: Gap left under a part when it is placed on the table [m]; it settles in the first steps.
 PLACEMENT_DROP = 0.002
-#: Solver parameters of the welds (magnets seat softer first, see toolmacgyver.sim.magnets).
-WELD_SOLREF = " ".join(f"{v:g}" for v in WELD_SOLREF_VALUES)
-WELD_SOLIMP = "0.9 0.95 0.001"
 
 #: What the tool-construction environments change from robosuite's defaults: no camera observations and no
 #: initialisation noise (renders and noise are opt-in), soft resets (stable ids, 2 ms instead of 160 ms), and a
@@ -76,34 +57,6 @@ DEFAULTS: dict[str, Any] = {
     "ignore_done": True,
     "camera_names": "overhead",
 }
-
-# Shaped reward (see the module docstring): the unnormalised bands of the stages.
-#: The reach stage's maximum (the gripper at the part) ...
-REWARD_REACH = 0.25
-#: ... the grasp stage's minimum (a part held, its magnets far from any other) and the width of its band, won
-#: as the held part's magnet closes on an opposite one ...
-REWARD_GRASP = 0.5
-REWARD_APPROACH = 0.5
-#: ... the engaged stage's minimum (a magnet weld on) and the width of its band, won with task progress ...
-REWARD_ENGAGED = 1.25
-REWARD_PROGRESS = 0.75
-#: ... and success, above every stage (Lift's 2.25).
-REWARD_SUCCESS = 2.25
-#: Slopes of the tanh distance terms [1/m]: reach as Lift's; the carry to the other magnet is longer (20-40 cm
-#: across the table), so a gentler slope keeps a gradient at its start.
-REACH_TANH = 10.0
-MAGNET_TANH = 5.0
-
-
-def _checked_reward_scale(value) -> float | None:
-    """``reward_scale`` as a float (> 0 and finite), or None (unscaled)."""
-    if value is None:
-        return None
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
-        raise InputError(f"reward_scale must be a positive number or None (unscaled), got {value!r}")
-    if not (np.isfinite(value) and value > 0):
-        raise InputError(f"reward_scale must be a positive finite number or None (unscaled), got {value!r}")
-    return float(value)
 
 
 class ToolConstructionEnv(ManipulationEnv):
@@ -127,7 +80,7 @@ class ToolConstructionEnv(ManipulationEnv):
         robosuite's ``Lift``.
     reward_shaping : bool
         ``False`` (default): sparse, ``reward_scale`` on success, else 0. ``True``: staged, below the success
-        reward until success (see the module docstring).
+        reward until success (see :mod:`toolmacgyver.sim.rewards`).
     **kwargs
         robosuite's usual keyword arguments (``controller_configs``, ``control_freq``, ``has_renderer``,
         ``camera_names`` ...), with the defaults of :data:`DEFAULTS`.
@@ -149,7 +102,7 @@ class ToolConstructionEnv(ManipulationEnv):
         from ..scenario import Scenario, load_scenario
 
         #: robosuite's GymWrapper reads the reward range from ``reward_scale``.
-        self.reward_scale = _checked_reward_scale(reward_scale)
+        self.reward_scale = rewards.checked_reward_scale(reward_scale)
         if not isinstance(reward_shaping, bool | np.bool_):
             raise InputError(f"reward_shaping must be True or False, got {reward_shaping!r}")
         self.reward_shaping = bool(reward_shaping)
@@ -167,7 +120,7 @@ class ToolConstructionEnv(ManipulationEnv):
         self.table_friction = tuple(self.scenario.table.friction)
         self.table_offset = np.asarray(self.scenario.table.offset, dtype=float)
         self.parts: dict[str, PartObject] = {}
-        self.magnets = self._build_magnet_system()
+        self.magnets = scene_model.magnet_system(self.scenario)
         self.magnet_events_this_step: list = []
         self._cameras: dict = {}
         #: Called as ``callback(env, info)`` after every ``step`` (recorders, progress displays).
@@ -177,38 +130,16 @@ class ToolConstructionEnv(ManipulationEnv):
 
     # -- model ---------------------------------------------------------------------------------------------
 
-    def _build_magnet_system(self) -> MagnetSystem:
-        magnets = [
-            Magnet(part.id, k, f"part_{part.id}_magnet{k}", f"part_{part.id}_root", m.polarity, m.strength)
-            for part in self.scenario.parts
-            for k, m in enumerate(part.magnets)
-        ]
-        pairs = [
-            MagnetPair(a, b, weld=f"magnet_weld_{a.part}{a.index}_{b.part}{b.index}")
-            for i, a in enumerate(magnets)
-            for b in magnets[i + 1 :]
-            if a.part != b.part
-        ]
-        build = self.scenario.build
-        return MagnetSystem(pairs, build.capture_distance, build.capture_angle_deg)
-
     def _load_model(self):
         super()._load_model()
         robot_model = self.robots[0].robot_model
         robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
-        arena = TableArena(
+        arena = scene_model.table_arena(
+            self.scenario,
             table_full_size=self.table_full_size,
             table_friction=self.table_friction,
             table_offset=self.table_offset,
         )
-        arena.set_origin([0, 0, 0])
-        for camera in (self.scenario.camera, *self.scenario.extra_cameras):
-            arena.set_camera(
-                camera_name=camera.name,
-                pos=list(camera.position),
-                quat=list(rotations.look_at(camera.position, camera.look_at)),  # image up: +x when vertical
-                camera_attribs={"fovy": f"{camera.fovy_deg:g}"},
-            )
         self.parts = {spec.id: PartObject(spec, source_dir=self._source_dir) for spec in self.scenario.parts}
         self.model = ManipulationTask(
             mujoco_arena=arena,
@@ -216,17 +147,7 @@ class ToolConstructionEnv(ManipulationEnv):
             mujoco_objects=list(self.parts.values()),
         )
         for pair in self.magnets.pairs:
-            self.model.equality.append(
-                new_element(
-                    "weld",
-                    name=pair.weld,
-                    body1=pair.a.body,
-                    body2=pair.b.body,
-                    active="false",
-                    solref=WELD_SOLREF,
-                    solimp=WELD_SOLIMP,
-                )
-            )
+            self.model.equality.append(scene_model.weld(pair.weld, pair.a.body, pair.b.body))
         self.fixture = self.tool_task.make_fixture(self.scenario.fixture)
         self.fixture.add_to(self.model.worldbody, self.table_offset)
         if self.fixture.sleeping and not self._has_tendon_equality():
@@ -234,14 +155,7 @@ class ToolConstructionEnv(ManipulationEnv):
             # and some grippers couple their fingers so (the Robotiq ones of the IIWA, the Jaco's three
             # fingers): with those the beans are simulated awake, which is slower, not different.
             enable_sleeping(self.model.root)
-        # Still air. robosuite's arena turns on MuJoCo's fluid model (air: density 1.2, viscosity 2e-5), which
-        # sizes each body's drag from its equivalent inertia box. The Rethink gripper's finger tips carry a
-        # placeholder inertia (0.01 kg m^2 on 10 g: a 2.4 m box), so air held the Sawyer's wrist back with
-        # ~9 N m at 1 rad/s, its actuator's whole range: its carries stalled 11-14 deg short and its strikes
-        # were slowed. Air drag on these parts and beans at under 1 m/s is negligible.
-        option = self.model.root.find("option")
-        option.set("density", "0")
-        option.set("viscosity", "0")
+        scene_model.still_air(self.model.root)
         gripper = self._gripper_model()
         self.grasp_assist = GraspAssist(
             gripper_body=gripper.root_body,
@@ -251,15 +165,7 @@ class ToolConstructionEnv(ManipulationEnv):
         )
         for pid, part in self.parts.items():
             self.model.equality.append(
-                new_element(
-                    "weld",
-                    name=self.grasp_assist.weld_name(pid),
-                    body1=gripper.root_body,
-                    body2=part.root_body,
-                    active="false",
-                    solref=WELD_SOLREF,
-                    solimp=WELD_SOLIMP,
-                )
+                scene_model.weld(self.grasp_assist.weld_name(pid), gripper.root_body, part.root_body)
             )
 
     def _gripper_model(self):
@@ -299,45 +205,9 @@ class ToolConstructionEnv(ManipulationEnv):
 
     def _setup_observables(self):
         observables = super()._setup_observables()
-        if not self.use_object_obs:
-            return observables
-        modality = "object"
-        sensors = []
-        for pid, body in self.part_body_ids.items():
-            sensors += self._part_sensors(pid, body, modality)
-
-        @sensor(modality=modality)
-        def magnets_engaged(obs_cache):
-            return self.magnets.engaged_mask().astype(float)
-
-        @sensor(modality=modality)
-        def magnet_loads(obs_cache):
-            return self.magnets.loads(self.mj_data)
-
-        @sensor(modality=modality)
-        def fixture_state(obs_cache):
-            return np.array(list(self.fixture.measure(self.mj_data).values()))
-
-        @sensor(modality=modality)
-        def part_grasped(obs_cache):
-            return np.array([float(pid == self.grasp_assist.held) for pid in self.part_body_ids])
-
-        sensors += [magnets_engaged, magnet_loads, fixture_state, part_grasped]
-        for s in sensors:
-            observables[s.__name__] = Observable(name=s.__name__, sensor=s, sampling_rate=self.control_freq)
+        if self.use_object_obs:
+            observables.update(object_observables(self))
         return observables
-
-    def _part_sensors(self, pid: str, body: int, modality: str):
-        @sensor(modality=modality)
-        def pos(obs_cache):
-            return np.array(self.sim.data.body_xpos[body])
-
-        @sensor(modality=modality)
-        def quat(obs_cache):
-            return rotations.xyzw_from_wxyz(self.sim.data.body_xquat[body])  # robosuite observations are xyzw
-
-        pos.__name__, quat.__name__ = f"part_{pid}_pos", f"part_{pid}_quat"
-        return [pos, quat]
 
     # -- reset and step ------------------------------------------------------------------------------------
 
@@ -413,34 +283,25 @@ class ToolConstructionEnv(ManipulationEnv):
             reward = self.staged_reward()[1]
         else:
             reward = REWARD_SUCCESS if self._check_success() else 0.0
-        if self.reward_scale is not None:
-            reward *= self.reward_scale / REWARD_SUCCESS
-        return float(reward)
+        return rewards.scaled(reward, self.reward_scale)
 
     def staged_reward(self) -> tuple[str, float]:
         """The stage reached now (``"reach"``, ``"grasp"``, ``"engaged"``, ``"success"``) and its unnormalised
-        reward, in the bands of the module docstring's table."""
+        reward, in the bands of :mod:`toolmacgyver.sim.rewards`."""
         if self._check_success():
             return "success", REWARD_SUCCESS
         data = self.mj_data
         if self.magnets.engaged_mask().any():
-            return "engaged", float(REWARD_ENGAGED + REWARD_PROGRESS * self.task_progress())
+            return "engaged", rewards.engaged_reward(self.task_progress())
         held = self.grasp_assist.held
         if held is not None:
-            distance = self._held_magnet_distance(data, self.part_body_ids[held])
-            return "grasp", float(REWARD_GRASP + REWARD_APPROACH * (1.0 - np.tanh(MAGNET_TANH * distance)))
+            distance = rewards.held_magnet_distance(
+                data.site_xpos, self._opposite_sites, self._opposite_bodies, self.part_body_ids[held]
+            )
+            return "grasp", rewards.grasp_reward(distance)
         grip = np.array([data.site_xpos[self.robots[0].eef_site_id[arm]] for arm in self.robots[0].arms])
         parts = data.xpos[self._magnet_part_bodies]
-        distance = np.linalg.norm(grip[:, None, :] - parts[None, :, :], axis=-1).min(initial=np.inf)
-        return "reach", float(REWARD_REACH * (1.0 - np.tanh(REACH_TANH * distance)))
-
-    def _held_magnet_distance(self, data, held_body: int) -> float:
-        """Distance [m] between the closest opposite-pole magnets of the held part and another part (inf if
-        the held part has none)."""
-        sites = self._opposite_sites[(self._opposite_bodies == held_body).any(axis=1)]
-        if not len(sites):
-            return np.inf
-        return float(np.linalg.norm(data.site_xpos[sites[:, 0]] - data.site_xpos[sites[:, 1]], axis=1).min())
+        return "reach", rewards.reach_reward(rewards.nearest_distance(grip, parts))
 
     def task_progress(self) -> float:
         """The fraction in [0, 1] of the fixture's success threshold reached now (the task's fixture says how:
