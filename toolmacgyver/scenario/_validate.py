@@ -16,6 +16,7 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from .._checks import bounds_text, in_bounds, is_integer, is_number
@@ -245,3 +246,29 @@ def check_keys(
         raise ScenarioError(
             f"missing required field {missing[0]!r}", path=path, allowed="required: " + ", ".join(required)
         )
+
+
+def freeze(value: Any, path: str) -> Any:
+    """TOML values made immutable: tables -> read-only mappings, arrays -> tuples."""
+    if isinstance(value, Mapping):
+        out = {}
+        for key, item in value.items():
+            text(key, path, allowed="string keys")
+            out[key] = freeze(item, join_path(path, key))
+        return MappingProxyType(out)
+    if isinstance(value, list | tuple):
+        return tuple(freeze(item, f"{path}[{i}]") for i, item in enumerate(value))
+    if isinstance(value, str | bool | int | float):
+        return value
+    raise ScenarioError(
+        f"got {type(value).__name__}", path=path, allowed="strings, numbers, booleans, arrays and tables"
+    )
+
+
+def thaw(value: Any) -> Any:
+    """:func:`freeze` undone: read-only mappings -> dicts, tuples -> lists (TOML/JSON-ready)."""
+    if isinstance(value, Mapping):
+        return {key: thaw(item) for key, item in value.items()}
+    if isinstance(value, tuple):
+        return [thaw(item) for item in value]
+    return value
