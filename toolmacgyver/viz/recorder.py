@@ -36,6 +36,7 @@ from .attempts import TIMELINE as ATTEMPT_TIMELINE
 from .attempts import attempt_label, log_attempt, log_attempt_start
 from .blueprint import build_blueprint
 from .colors import part_colors
+from .magnet_loads import MagnetLoads, log_magnet_event
 from .perception import log_perception
 from .ranking import log_ranking
 from .scene import SceneStream, geometry_key
@@ -56,8 +57,6 @@ from .video import (
 POSE_RATE = 20.0
 #: A sample is due when the sim time is within this of its slot [s] (the simulator's clock adds up rounding).
 POSE_TIME_TOL = 1e-6
-#: Magnet load samples buffered before they are sent as columns (they are also sent at every checkpoint).
-SERIES_FLUSH = 200
 #: Video frames every this many environment steps.
 VIDEO_EVERY = 2
 #: Frame size [px] of the contact sheet when there is no video (the video's is video.FRAME_WIDTH/HEIGHT).
@@ -164,11 +163,7 @@ class Recorder:
         self._geometry: bytes | None = None  # geometry_key of the scene geometry logged
         self._frames_before = 0  # pose frames of scenes followed before the current one
         self._colors: dict[str, np.ndarray] = {}
-        self._pairs: list[str] = []
-        self._peak: np.ndarray = np.zeros(0)
-        self._engaged_logged: set[int] = set()
-        self._series: dict[int, list[tuple[float, int, float]]] = {}  # pair -> (sim_time, attempt, load)
-        self._series_len = 0
+        self._loads = MagnetLoads(self.stream)
         self._next_pose = -math.inf
         self._steps = 0
         self._attempt = 0
@@ -197,14 +192,7 @@ class Recorder:
         self.detach()
         self._env = env
         self._bind_scene(env)
-        names = [f"{p.a.part}{p.a.index}-{p.b.part}{p.b.index}" for p in env.magnets.pairs]
-        self._pairs, self._peak = names, np.zeros(len(names))
-        for name, pair in zip(names, env.magnets.pairs, strict=True):
-            self.stream.log(
-                f"metrics/magnets/{name}",
-                rr.SeriesLines(names=f"{name} (rated {pair.strength:g} N)"),
-                static=True,
-            )
+        self._loads.follow(env.magnets.pairs)
         if self._video_path is not None and self._video is None:
             self._video = VideoWriter(self._video_path, fps=float(env.control_freq) / self.video_every)
         self._clock(env)
@@ -299,10 +287,11 @@ class Recorder:
             self._bind_scene(env)  # a hard reset made a new model
         self._clock(env)
         data = env.mj_data
-        if self._pairs:
-            self._peak = np.maximum(self._peak, env.magnets.loads(data))
+        self._loads.observe(env.magnets, data)
         for event in info.get("magnet_events", ()):
-            self._log_magnet_event(event)
+            log_magnet_event(
+                self.stream, event, sim_time=self._offset + float(event.time), attempt=self._attempt
+            )
         if self._sim_time + POSE_TIME_TOL >= self._next_pose:
             self._record_frame(env)
         if self._video is not None and self._steps % self.video_every == 0:
@@ -328,52 +317,19 @@ class Recorder:
         self.stream.set_time(ATTEMPT_TIMELINE, sequence=self._attempt)
 
     def _record_frame(self, env) -> None:
-        """Sample the body poses and magnet loads; the next sample is due at the next multiple of 1 / rate.
-
-        A pair's load is its peak since the last sample, logged while it is engaged and once more (0) when it
-        lets go.
-        """
+        """Sample the body poses and magnet loads (:class:`MagnetLoads`); the next sample is due at the next
+        multiple of 1 / rate."""
         now, attempt = self._sim_time, self._attempt
         self._next_pose = (
             math.floor(now * self.pose_rate + POSE_TIME_TOL * self.pose_rate) + 1
         ) / self.pose_rate
         self._scene.record(env.mj_data, {"sim_time": now, ATTEMPT_TIMELINE: attempt})
-        if self._pairs:
-            engaged = set(np.flatnonzero(env.magnets.engaged_mask() | (self._peak > 0)).tolist())
-            for k in engaged | self._engaged_logged:
-                self._series.setdefault(k, []).append((now, attempt, float(self._peak[k])))
-                self._series_len += 1
-            self._engaged_logged = engaged
-            self._peak[:] = 0.0
-            if self._series_len >= SERIES_FLUSH:
-                self._flush_series()
-
-    def _flush_series(self) -> None:
-        """Send the buffered magnet loads: one column batch per pair."""
-        for k, samples in sorted(self._series.items()):
-            now, attempt, load = zip(*samples, strict=True)
-            self.stream.send_columns(
-                f"metrics/magnets/{self._pairs[k]}",
-                indexes=[
-                    rr.TimeColumn("sim_time", duration=np.asarray(now)),
-                    rr.TimeColumn(ATTEMPT_TIMELINE, sequence=np.asarray(attempt)),
-                ],
-                columns=rr.Scalars.columns(scalars=np.asarray(load)),
-            )
-        self._series, self._series_len = {}, 0
+        self._loads.sample(env.magnets, now, attempt)
 
     def _flush_samples(self) -> None:
         if self._scene is not None:
             self._scene.flush()
-        self._flush_series()
-
-    def _log_magnet_event(self, event) -> None:
-        self.stream.set_time("sim_time", duration=self._offset + float(event.time))
-        self.stream.set_time(ATTEMPT_TIMELINE, sequence=self._attempt)
-        parts = "-".join(event.parts)
-        load = f", load {event.load:.2f} N" if event.load else ""
-        level = rr.TextLogLevel.WARN if event.kind in ("broke", "refused") else rr.TextLogLevel.INFO
-        self.stream.log("log/magnets", rr.TextLog(f"magnets {parts} {event.kind}{load}", level=level))
+        self._loads.flush()
 
     def _render(self, env) -> np.ndarray:
         return self._frames.render(env.mj_model, env.mj_data)
