@@ -36,6 +36,7 @@ from .attempts import TIMELINE as ATTEMPT_TIMELINE
 from .attempts import attempt_label, log_attempt, log_attempt_start
 from .blueprint import build_blueprint
 from .colors import part_colors
+from .magnet_loads import SERIES_FLUSH as SERIES_FLUSH
 from .magnet_loads import MagnetLoads, log_magnet_event
 from .perception import log_perception
 from .ranking import log_ranking
