@@ -3,7 +3,8 @@
 :mod:`~toolmacgyver.tools.library`: parametric reference tools at real-world size with a component label
 per face, grasp part first (hammer, mallet, screwdriver, spoon, ladle, spatula, rake, squeegee), built by
 :func:`make_tool` / :func:`reference`. :mod:`~toolmacgyver.tools.loading`: meshes and point clouds from
-files (PLY, STL, OBJ, OFF, GLB/GLTF, XYZ/TXT/CSV, NPY), in metres.
+files (PLY, STL, OBJ, OFF, GLB/GLTF, XYZ/TXT/CSV, NPY), in metres, the files' units read or chosen by
+:mod:`~toolmacgyver.tools.units`.
 """
 
 from . import _catalogue  # noqa: F401  (registers the built-in tools)
@@ -18,10 +19,10 @@ from .library import register_tool as register_tool
 from .library import tool_params as tool_params
 from .loading import MESH_EXTENSIONS as MESH_EXTENSIONS
 from .loading import POINT_CLOUD_EXTENSIONS as POINT_CLOUD_EXTENSIONS
-from .loading import UNIT_SCALE as UNIT_SCALE
-from .loading import Units as Units
-from .loading import UnitsWarning as UnitsWarning
 from .loading import load_labelled_points as load_labelled_points
 from .loading import load_mesh as load_mesh
 from .loading import load_points as load_points
 from .loading import load_surface_points as load_surface_points
+from .units import UNIT_SCALE as UNIT_SCALE
+from .units import Units as Units
+from .units import UnitsWarning as UnitsWarning
