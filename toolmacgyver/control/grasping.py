@@ -15,11 +15,12 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from .. import rotations
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
-from .motions import Status
 from .pose import Pose, frame_from_axes
+from .results import Status
 
 #: Room left on each side of a part between it and the open fingers [m].
 FINGER_CLEARANCE = 0.006
@@ -181,9 +182,7 @@ def plan_grasp(
     if near is None:
         s = 0.5 * (along.min() + along.max())
     else:
-        point = np.asarray(near, dtype=float).reshape(-1)
-        if point.shape != (3,) or not np.all(np.isfinite(point)):
-            raise InputError(f"near must be a world point (3,) [m], got {near!r}")
+        point = checks.point(near, "near", frame="world")
         s = float((point[:2] - centre) @ major[:2])
     low, high = along.min() + margin, along.max() - margin
     s = float(np.clip(s, low, high)) if low <= high else 0.5 * (along.min() + along.max())

@@ -1,11 +1,11 @@
 """Inverse kinematics of one arm with mink: a site (the gripper's grip site) to a world pose.
 
 The solver works on a kinematic copy of the environment's model: the chain of bodies and joints from the
-world to the site, nothing else (:func:`kinematic_chain`), in its own ``MjData`` (mink's ``Configuration``),
-so nothing it does touches the running simulation and its QP has the arm's few degrees of freedom rather than
-the scene's hundreds (every free part and bean is 6 more). A joint of the chain that is not an arm joint is
-frozen at the model's ``qpos0``; the arm's redundancy is resolved by a weak posture task towards a rest
-posture. "Did not converge" is a result (:class:`IKResult`), never an exception.
+world to the site, nothing else (:func:`~toolmacgyver.control.chain.kinematic_chain`), in its own ``MjData``
+(mink's ``Configuration``), so nothing it does touches the running simulation and its QP has the arm's few
+degrees of freedom rather than the scene's hundreds (every free part and bean is 6 more). A joint of the chain
+that is not an arm joint is frozen at the model's ``qpos0``; the arm's redundancy is resolved by a weak posture
+task towards a rest posture. "Did not converge" is a result (:class:`IKResult`), never an exception.
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from ..errors import InputError
+from .chain import kinematic_chain
 from .pose import Pose
 
 
@@ -63,14 +65,11 @@ class IKOptions:
 
     def __post_init__(self) -> None:
         for name in ("position_cost", "orientation_cost", "position_tol", "orientation_tol"):
-            if not float(getattr(self, name)) > 0:
-                raise InputError(f"IKOptions.{name} must be > 0, got {getattr(self, name)!r}")
+            checks.positive(getattr(self, name), f"IKOptions.{name}")
         for name in ("posture_cost", "lm_damping", "damping"):
-            if not float(getattr(self, name)) >= 0:
-                raise InputError(f"IKOptions.{name} must be >= 0, got {getattr(self, name)!r}")
+            checks.non_negative(getattr(self, name), f"IKOptions.{name}")
         for name in ("max_iterations", "stall_iterations"):
-            if int(getattr(self, name)) < 1:
-                raise InputError(f"IKOptions.{name} must be >= 1, got {getattr(self, name)!r}")
+            checks.at_least(getattr(self, name), f"IKOptions.{name}", 1)
         import qpsolvers
 
         if self.solver not in qpsolvers.available_solvers:
@@ -184,14 +183,8 @@ class ArmIK:
         self._limits: list = [mink.ConfigurationLimit(chain)]
         self._velocity_limits: dict[float, mink.VelocityLimit] = {}
 
-    def _arm_vector(self, value: ArrayLike, what: str) -> np.ndarray:
-        out = np.asarray(value, dtype=float).reshape(-1)
-        if out.shape != (len(self.joints),) or not np.all(np.isfinite(out)):
-            raise InputError(
-                f"{what} must be {len(self.joints)} finite joint positions [rad] for {self.joints}, "
-                f"got shape {out.shape}"
-            )
-        return out
+    def _arm_vector(self, value: ArrayLike, name: str) -> np.ndarray:
+        return checks.vector(value, name, len(self.joints), what=f"joint positions [rad] for {self.joints}")
 
     # -- kinematics --------------------------------------------------------------------------------------
 
@@ -249,28 +242,87 @@ class ArmIK:
         position_tol, orientation_tol : float, optional
             Override the options' tolerances [m], [rad] for this solve.
         """
-        if not isinstance(target, Pose):
-            raise InputError(f"target must be a Pose, got {type(target).__name__}")
+        tol_p, tol_r, limit, limits = self._solve_settings(
+            target,
+            max_iterations=max_iterations,
+            dt=dt,
+            max_joint_speed=max_joint_speed,
+            position_tol=position_tol,
+            orientation_tol=orientation_tol,
+        )
         opts = self.options
-        tol_p = opts.position_tol if position_tol is None else float(position_tol)
-        tol_r = opts.orientation_tol if orientation_tol is None else float(orientation_tol)
-        if not (tol_p > 0 and tol_r > 0):
-            raise InputError(f"tolerances must be > 0, got {position_tol!r}, {orientation_tol!r}")
-        limit = opts.max_iterations if max_iterations is None else int(max_iterations)
-        if limit < 0:
-            raise InputError(f"max_iterations must be >= 0, got {max_iterations!r}")
-        if not dt > 0:
-            raise InputError(f"dt must be > 0 [s], got {dt!r}")
-        limits = self._limits
-        if max_joint_speed is not None:
-            if not max_joint_speed > 0:
-                raise InputError(f"max_joint_speed must be > 0 [rad/s], got {max_joint_speed!r}")
-            limits = [*limits, self._velocity_limit(float(max_joint_speed))]
         self._frame_task.set_orientation_cost(opts.orientation_cost if orientation else 0.0)
         self._frame_task.set_target(
             mink.SE3.from_rotation_and_translation(mink.SO3(wxyz=target.quat_wxyz), target.position)
         )
         self._set(self._arm_vector(q_start, "q_start"))
+        converged, iterations, message, position_error, angle = self._iterate(
+            target, dt=dt, limits=limits, limit=limit, tol_p=tol_p, tol_r=tol_r, orientation=orientation
+        )
+        q = self.configuration.q[self._chain_qpos].copy()
+        q.setflags(write=False)
+        if not converged and not message:
+            message = f"not within tolerance after {iterations} iterations"
+        return IKResult(
+            q=q,
+            position_error=position_error,
+            orientation_error=angle,
+            iterations=iterations,
+            converged=bool(converged),
+            message="" if converged else message,
+        )
+
+    def _solve_settings(
+        self,
+        target: Pose,
+        *,
+        max_iterations: int | None,
+        dt: float,
+        max_joint_speed: float | None,
+        position_tol: float | None,
+        orientation_tol: float | None,
+    ) -> tuple[float, float, int, list]:
+        """A solve's arguments checked: its tolerances [m], [rad], iteration limit and mink limits."""
+        if not isinstance(target, Pose):
+            raise InputError(f"target must be a Pose, got {type(target).__name__}")
+        opts = self.options
+        tol_p = (
+            opts.position_tol
+            if position_tol is None
+            else checks.positive(position_tol, "position_tol", unit="m")
+        )
+        tol_r = (
+            opts.orientation_tol
+            if orientation_tol is None
+            else checks.positive(orientation_tol, "orientation_tol", unit="rad")
+        )
+        limit = (
+            opts.max_iterations
+            if max_iterations is None
+            else checks.at_least(max_iterations, "max_iterations", 0)
+        )
+        checks.positive(dt, "dt", unit="s")
+        limits = self._limits
+        if max_joint_speed is not None:
+            speed = checks.positive(max_joint_speed, "max_joint_speed", unit="rad/s")
+            limits = [*limits, self._velocity_limit(speed)]
+        return tol_p, tol_r, limit, limits
+
+    def _iterate(
+        self,
+        target: Pose,
+        *,
+        dt: float,
+        limits: list,
+        limit: int,
+        tol_p: float,
+        tol_r: float,
+        orientation: bool,
+    ) -> tuple[bool, int, str, float, float]:
+        """QP steps from the present configuration until the site is within the tolerances of ``target``,
+        ``limit`` steps were taken, the error stalled or the QP failed: (converged, iterations, message,
+        position error [m], angle [rad])."""
+        opts = self.options
         position_error, angle = self._errors(target)
         best, since_best, iterations, message = np.inf, 0, 0, ""
         while True:
@@ -301,18 +353,7 @@ class ArmIK:
             self.configuration.integrate_inplace(velocity, dt)
             iterations += 1
             position_error, angle = self._errors(target)
-        q = self.configuration.q[self._chain_qpos].copy()
-        q.setflags(write=False)
-        if not converged and not message:
-            message = f"not within tolerance after {iterations} iterations"
-        return IKResult(
-            q=q,
-            position_error=position_error,
-            orientation_error=angle,
-            iterations=iterations,
-            converged=bool(converged),
-            message="" if converged else message,
-        )
+        return converged, iterations, message, position_error, angle
 
     def _velocity_limit(self, speed: float) -> mink.VelocityLimit:
         if speed not in self._velocity_limits:
@@ -320,51 +361,3 @@ class ArmIK:
                 self.kinematics, {j: speed for j in self.joints}
             )
         return self._velocity_limits[speed]
-
-
-def kinematic_chain(model: mujoco.MjModel, site: str) -> mujoco.MjModel:
-    """A model of only what moves ``site``: the bodies from the world to the site's body, each with its
-    pose relative to its parent, its joints (type, anchor, axis, range, reference) and the site; unit
-    masses, no geoms. Its kinematics equal the full model's for any values of the chain's joints, and an
-    IK on it is as small as the arm."""
-    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-    if site_id < 0:
-        raise InputError(f"no site {site!r} in the model")
-    chain, body = [], int(model.site_bodyid[site_id])
-    while body != 0:
-        chain.append(body)
-        body = int(model.body_parentid[body])
-    spec = mujoco.MjSpec()
-    spec.compiler.degree = False
-    parent = spec.worldbody
-    kinds = {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)}
-    for body in reversed(chain):
-        new = parent.add_body(
-            name=model.body(body).name or f"body{body}",
-            pos=model.body_pos[body],
-            quat=model.body_quat[body],
-            mass=1.0,
-            inertia=[1e-3, 1e-3, 1e-3],
-            explicitinertial=True,
-        )
-        start, count = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-        for joint in range(start, start + count):
-            if int(model.jnt_type[joint]) not in kinds:
-                raise InputError(
-                    f"ArmIK: joint {model.joint(joint).name!r} between the world and site {site!r} is not a "
-                    "hinge or slide joint; the IK handles fixed-base chains of hinges and slides"
-                )
-            new.add_joint(
-                name=model.joint(joint).name or f"joint{joint}",
-                type=mujoco.mjtJoint(int(model.jnt_type[joint])),
-                pos=model.jnt_pos[joint],
-                axis=model.jnt_axis[joint],
-                range=model.jnt_range[joint],
-                limited=mujoco.mjtLimited.mjLIMITED_TRUE
-                if model.jnt_limited[joint]
-                else mujoco.mjtLimited.mjLIMITED_FALSE,
-                ref=float(model.qpos0[model.jnt_qposadr[joint]]),
-            )
-        parent = new
-    parent.add_site(name=site, pos=model.site_pos[site_id], quat=model.site_quat[site_id])
-    return spec.compile()

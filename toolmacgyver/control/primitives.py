@@ -16,12 +16,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks as checks
 from ..errors import InputError
 from ..sim.boundary import ToolEnv
-from ._common import SLOW_SPEED, _arm, _part_pose, _point, _stage, _stage_entry
+from ._common import SLOW_SPEED, _arm, _part_pose, _stage, _stage_entry
+from .arm import CLOSE, OPEN, Arm
 from .attaching import attach
 from .grasping import GraspPlan, approach_tilt, part_world_mesh, plan_grasp
-from .motions import CLOSE, OPEN, Arm, MotionResult, Status, close_gripper, move_to, open_gripper
+from .motions import close_gripper, move_to, open_gripper
+from .pose import Pose
+from .results import MotionResult, Status
 
 #: A pick has lifted the part when it rose at least this fraction of the commanded lift.
 LIFT_FRACTION = 0.8
@@ -57,14 +61,7 @@ def pick(
     plan = grasp or plan_grasp(env, part_id, near=near, current=arm.site_pose)
     if not plan.ok:
         return record.result(plan.status, plan.reason, width=plan.width)
-    reachable = next(
-        (
-            (pose, approach)
-            for pose, approach in plan.options
-            if arm.reach(approach).converged and arm.reach(pose).converged
-        ),
-        None,
-    )
+    reachable = _first_reachable(arm, plan)
     if reachable is None:
         return record.result(
             Status.UNREACHABLE,
@@ -81,18 +78,7 @@ def pick(
         failed = _stage(record, name, result, stages)
         if failed:
             return failed
-    closed = close_gripper(env, arm=arm)
-    grasped = arm.held == part_id
-    stages.append(
-        {
-            "stage": "close",
-            "ok": grasped,
-            "status": (Status.OK if grasped else Status.GRASP_FAILED).value,
-            "reason": "ok",
-            "steps": closed.steps,
-        }
-    )
-    if not grasped:
+    if not _close_on(env, arm, part_id, stages):
         return record.result(
             Status.GRASP_FAILED,
             f"the fingers did not both touch part {part_id} (holding {arm.held})",
@@ -120,6 +106,34 @@ def pick(
         grasp_position=pose.position.tolist(),
         grasp_tilt_deg=float(np.degrees(approach_tilt(pose))),
     )
+
+
+def _first_reachable(arm: Arm, plan: GraspPlan) -> tuple[Pose, Pose] | None:
+    """The first (grasp pose, approach pose) of ``plan`` whose approach and grasp the arm reaches, or None."""
+    return next(
+        (
+            (pose, approach)
+            for pose, approach in plan.options
+            if arm.reach(approach).converged and arm.reach(pose).converged
+        ),
+        None,
+    )
+
+
+def _close_on(env: ToolEnv, arm: Arm, part_id: str, stages: list) -> bool:
+    """Close the fingers (a ``"close"`` stage in ``stages``); whether the grasp assist took ``part_id``."""
+    closed = close_gripper(env, arm=arm)
+    grasped = arm.held == part_id
+    stages.append(
+        {
+            "stage": "close",
+            "ok": grasped,
+            "status": (Status.OK if grasped else Status.GRASP_FAILED).value,
+            "reason": "ok",
+            "steps": closed.steps,
+        }
+    )
+    return grasped
 
 
 def release(env: ToolEnv, *, retreat: float = 0.06, arm: Arm | None = None) -> MotionResult:
@@ -162,7 +176,7 @@ def far_end(env: ToolEnv, part_id: str, away_from: ArrayLike, *, inset: float = 
     vertices = np.asarray(part_world_mesh(env, part_id).vertices)
     centre = vertices.mean(axis=0)
     axis = np.linalg.eigh(np.cov((vertices - centre).T))[1][:, 2]
-    if (_point(away_from, "away_from") - centre) @ axis > 0:
+    if (checks.point(away_from, "away_from") - centre) @ axis > 0:
         axis = -axis
     extent = float(((vertices - centre) @ axis).max())
     return centre + max(extent - inset, 0.0) * axis
