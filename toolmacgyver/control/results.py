@@ -13,8 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from .._json import jsonable
 from ..errors import InputError
 
 if TYPE_CHECKING:
@@ -104,24 +103,8 @@ class MotionResult:
             "steps": self.steps,
             "sim_time": self.sim_time,
             "events": [dict(e) for e in self.events],
-            "details": _jsonable(self.details),
+            "details": jsonable(self.details),
         }
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, MotionResult):
-        return value.to_dict()
-    if isinstance(value, Status):
-        return value.value
-    return value
 
 
 class Record:
