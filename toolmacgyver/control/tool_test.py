@@ -236,6 +236,8 @@ def run_tool_test(test: ToolTest, env, handle_part: str, *, arm: Arm | None = No
     )
     if failed:
         return failed
+    if len(tool_parts(env, handle_part)) < 2:  # the joint let go while the tool was lifted clear
+        return judge(test, env, handle_part, record, {})
     tool = HeldTool(env, arm, handle_part)
     context = test.prepare(env, tool)
     towards = test.direction(env, context)
