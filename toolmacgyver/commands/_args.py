@@ -15,6 +15,13 @@ from .._paths import output_folder as output_folder
 from ..errors import InputError
 
 
+def scenario_choices() -> str:
+    """The shipped scenarios in words, for help texts and errors: ``"hammer, rake, ..., or a .toml path"``."""
+    from ..scenario.load import scenario_names
+
+    return ", ".join(scenario_names()) + ", or a path to a scenario .toml"
+
+
 def seed(text: str) -> int:
     """``--seed``: a non-negative integer (numpy's generators take no negative seed)."""
     try:

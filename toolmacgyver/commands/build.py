@@ -20,7 +20,7 @@ def register(subparsers) -> None:
         "(Algorithms 1 and 2), then build and test them with the arm in rank order until one succeeds. Every "
         "attempt is written to <out>/attempts.jsonl as it ends.",
     )
-    parser.add_argument("scenario", help="hammer, spoon, spatula, or a path to a scenario .toml")
+    parser.add_argument("scenario", help=_args.scenario_choices())
     parser.add_argument(
         "--robot", default="Panda", help="a robot with a controller config in controllers/ (Panda, Sawyer)"
     )

@@ -9,6 +9,8 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
+from . import _args
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -20,7 +22,7 @@ def register(subparsers) -> None:
         "per (scenario, robot, attachments) go to <out>/summary.json and a table.",
     )
     parser.add_argument(
-        "scenarios", nargs="*", metavar="SCENARIO", help="hammer, spoon, spatula or .toml paths"
+        "scenarios", nargs="*", metavar="SCENARIO", help="scenarios: " + _args.scenario_choices()
     )
     parser.add_argument("--robots", default="Panda", help="comma-separated: Panda,Sawyer (default: Panda)")
     parser.add_argument(
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ray and not _looks_like_address(args.ray):  # `--ray hammer spoon`: hammer is a scenario
         args.scenarios, args.ray = [args.ray, *args.scenarios], ""
     if not args.scenarios:
-        raise InputError("name at least one scenario: hammer, spoon, spatula or a .toml path")
+        raise InputError("name at least one scenario: " + _args.scenario_choices())
     for scenario in args.scenarios:
         load_scenario(scenario)  # a bad spec is one error now, not one per build
     from ..doctor import require_rendering

@@ -150,7 +150,7 @@ def expand(
 ) -> list[SweepCase]:
     """Every (scenario, robot, attachments, seed), grouped so that each summary row's runs are adjacent."""
     if not scenarios:
-        raise InputError("a sweep needs at least one scenario (hammer, spoon, spatula or a .toml path)")
+        raise InputError("a sweep needs at least one scenario (a shipped scenario name or a .toml path)")
     return [
         SweepCase(scenario=s, robot=r, attachments=a, seed=seed, max_attempts=max_attempts, record=record)
         for s in scenarios
