@@ -1,9 +1,11 @@
 """The rake: a puck lies beyond the arm's comfortable reach; the built rake reaches behind it and pulls it into a
 goal region near the robot.
 
-The head must be wide enough to catch the puck and low enough to meet it, and the joint must carry the pull:
-the puck's friction acts on the head's face, on a lever from the magnets as long as the head stands above the
-puck's middle, and a magnet lets go at ``|f| + |tau| / r`` over its rating (:mod:`toolmacgyver.sim.magnets`).
+The head must be wide enough to catch the puck and reach down to it below a handle held level, and the joint
+must carry the pull: the puck's friction ``f`` presses on the head's face below the magnets, so the joint
+carries ``f`` plus its moment ``f h`` (``h``: the magnets' height above where the puck bears), on top of the
+head's own weight, and a magnet lets go when ``|f| + |tau| / r`` passes its rating
+(:mod:`toolmacgyver.sim.magnets`). A head joined high, on a small magnet, lets go; one joined low holds.
 
 Success: the puck's centre inside the goal region, pulled there by a tool whose magnet joint is engaged.
 """

@@ -89,5 +89,10 @@ class PuckFixture(Fixture):
         return self.measure(data)["in_goal"] > 0
 
     def progress(self, data):
+        """1 with the puck in the goal, else the share of its start's distance to the goal's centre that it has
+        come nearer (0 where it is no nearer)."""
+        measured = self.measure(data)
+        if measured["in_goal"]:
+            return 1.0
         start = float(np.linalg.norm(self._start[:2] - self._goal))
-        return float(np.clip(self.measure(data)["pulled"] / start, 0.0, 1.0))
+        return float(np.clip(measured["pulled"] / start, 0.0, 1.0))

@@ -1,9 +1,12 @@
 """The rake's test: reach behind the puck with the held rake, lower the head to the table and pull the puck
 into the goal.
 
-The tool is held as a person holds a rake: the handle slopes down from the hand to the head (by one of
-:data:`HANDLE_SLOPES_DEG`), the head's longest axis lies across the pull, and its third axis (a rake's tines)
-points down. The motion knows the tool only through its geometry.
+The handle is held level, or sloping gently down to the head (one of :data:`HANDLE_SLOPES_DEG`), with the
+head's longest axis across the pull, so the head's face that meets the puck stands upright. (Every face of a
+box head is parallel or square to the handle, so a handle sloping down by ``s`` turns a face square to it up
+by ``s``, and a face along it down by ``90 - s``: a face that leans over the puck wedges it onto the table,
+and the force to pull it grows as ``mu m g / (1 - mu tan(90 - s))``, measured 3-5 times the puck's sliding
+friction at s = 60 deg.) The motion knows the tool only through its geometry.
 """
 
 from __future__ import annotations
@@ -16,13 +19,13 @@ from ...control.pose import Pose
 from ...control.tool_test import UP, HeldTool, Stage, ToolTest, run_tool_test
 
 #: The handle slopes down from the hand to the head by one of these [deg], the first that is reachable at a
-#: heading (steeper keeps the hand higher and nearer the robot).
-HANDLE_SLOPES_DEG = (70.0, 60.0, 50.0)
+#: heading (level first: the face that meets the puck upright).
+HANDLE_SLOPES_DEG = (0.0, 10.0, 20.0)
 #: The head comes down this far [m] behind the puck's far face, this high [m] above the table first, and its
 #: lowest point stops this high [m] above the table top.
 START_GAP = 0.03
 ABOVE = 0.08
-TABLE_CLEARANCE = 0.005
+TABLE_CLEARANCE = 0.01
 #: The pull goes this far [m] past the goal's centre, at PULL_SPEED [m/s]; the head then lifts LIFT [m].
 PULL_PAST = 0.01
 PULL_SPEED = 0.03
