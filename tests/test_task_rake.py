@@ -110,21 +110,20 @@ def test_the_puck_stays_out_of_the_goal_pushed_past_it(rake_env):
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
 def test_the_board_on_a_small_magnet_lets_go_and_the_low_block_pulls_the_puck_in(tmp_path, robot):
-    """B+C ranks first (C is shaped like the reference's head) and its 5 N magnet, joined 6 cm above the table,
-    lets go under the puck's friction and its moment; B+D, joined 2.3 cm up on a 10 N magnet, holds and pulls
-    the puck into the goal. Nothing in the motion knows which construction it holds."""
+    """B+C ranks first (C is shaped like the reference's head); joined 6 cm above the table, its magnets let go
+    under the puck's friction and its moment; B+D, joined 2.3 cm up with magnets alike, holds and pulls the puck
+    into the goal. Nothing in the motion knows which construction it holds."""
     spec = load_scenario("rake")
     report = run_build("rake", BuildOptions(robot=robot, seed=0, max_attempts=2, out_dir=tmp_path))
     tried = [(a.construction, a.status) for a in report.attempts]
     assert tried == [(("B", "C"), Status.BROKE), (("B", "D"), Status.OK)], [
         (a.construction, a.reason) for a in report.attempts
     ]
-    weak = min(m.strength for m in spec.part("C").magnets)
+    rating = {p: min(m.strength for m in spec.part(p).magnets) for p in "BCD"}
     (broke,) = [e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke"]
-    assert broke["load"] >= weak
-    strong = min(m.strength for p in ("B", "D") for m in spec.part(p).magnets)
+    assert broke["load"] >= min(rating["B"], rating["C"])
     held = report.attempts[1].events
     assert not any(e["kind"] == "broke" for e in held if e["source"] == "magnet")
-    assert max(report.attempts[1].peak_loads.values()) < strong
+    assert max(report.attempts[1].peak_loads.values()) < min(rating["B"], rating["D"])
     (pull,) = [s for s in report.attempts[1].stages if s["stage"] == "pull"]
     assert pull["details"]["in_goal"]
