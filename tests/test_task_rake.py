@@ -12,10 +12,15 @@ from toolmacgyver.build import BuildOptions, run_build
 from toolmacgyver.control import Status
 from toolmacgyver.scenario import ScenarioError, load_scenario
 from toolmacgyver.tasks import get_task
-from toolmacgyver.tasks.rake import PuckSpec
 
 #: How close the fixture's progress must be to the fraction of the way the puck was put [1].
 PROGRESS_TOL = 1e-6
+#: The rake's fixture spec, looked up through the registry (importing the task's module directly would register
+#: it before the others and reorder the registry's listings).
+PuckSpec = get_task("pull").fixture_spec
+#: Clearance [m] the shipped rake leaves between any two parts' footprints, and between each part and the lane
+#: the puck travels (the arm reaches across the lane to the far puck).
+PART_GAP, LANE_GAP = 0.03, 0.08
 #: A start and a goal that are valid together [m], for the spec tests.
 VALID = {"position": (0.24, 0.26), "goal_position": (0.06, 0.26)}
 
@@ -58,6 +63,22 @@ def test_the_shipped_rake_puts_the_puck_beyond_the_goal_from_the_robot():
     assert np.all(lo <= np.minimum(puck, goal)) and np.all(hi >= np.maximum(puck, goal))
     assert puck[0] > goal[0]  # the robot stands at -x: the puck is pulled towards it
     assert spec.fixture.to_dict()["goal_size"] == list(spec.fixture.goal_size)
+
+
+def _gap(a, b) -> float:
+    """Distance between two xy boxes ``(lo, hi)``; <= 0 when they overlap."""
+    separation = np.maximum(a[0] - b[1], b[0] - a[1])
+    return float(np.linalg.norm(separation)) if np.all(separation > 0) else float(separation.max())
+
+
+def test_the_shipped_rake_keeps_its_parts_apart_and_off_the_puck_lane():
+    spec = load_scenario("rake")
+    parts = [part.footprint() for part in spec.parts]
+    lane = spec.fixture.footprint()
+    for i, part in enumerate(parts):
+        assert _gap(part, lane) >= LANE_GAP, spec.parts[i].id
+        for j in range(i):
+            assert _gap(part, parts[j]) >= PART_GAP, (spec.parts[i].id, spec.parts[j].id)
 
 
 # -- the fixture in the simulation ------------------------------------------------------------------------
