@@ -5,7 +5,7 @@ The head must be wide enough to catch the puck and reach down to it below a hand
 must carry the pull: the puck's friction ``f`` presses on the head's face below the magnets, so the joint
 carries ``f`` plus its moment ``f h`` (``h``: the magnets' height above where the puck bears), on top of the
 head's own weight, and a magnet lets go when ``|f| + |tau| / r`` passes its rating
-(:mod:`toolmacgyver.sim.magnets`). With like magnets, a head joined high lets go where one joined low holds.
+(:mod:`toolmacgyver.sim.magnets`). A small magnet joined high lets go where a strong one joined low holds.
 
 Success: the puck's centre inside the goal region, pulled there by a tool whose magnet joint is engaged.
 """
