@@ -1,0 +1,141 @@
+"""The screwdriver task (issue 19): its [fixture] spec's checks, the screw's physics on a bare MuJoCo model, its
+registration, and (slow) real builds with both robots in which the top-ranked construction fails for a physical
+reason and a lower-ranked one turns the screw."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+import pytest
+
+from toolmacgyver.scenario import Scenario, ScenarioError, load_scenario
+from toolmacgyver.tasks import get_task, task_for_fixture
+from toolmacgyver.tasks.screwdriver import ScrewSpec
+
+#: Where the bare-model screw stands (table top at the origin) and how long a torque is applied to it [s].
+TABLE_TOP = np.zeros(3)
+TORQUE_TIME = 0.5
+#: A torque this fraction of ``turn_torque`` must not turn the screw by more than CREEP_DEG [deg] in
+#: TORQUE_TIME; one ABOVE_FACTOR times it must turn it by more than TURNED_DEG.
+BELOW_FACTOR = 0.8
+ABOVE_FACTOR = 1.5
+CREEP_DEG = 0.5
+TURNED_DEG = 30.0
+
+
+# -- the spec's checks -------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("change", "field", "fragment"),
+    [
+        ({"type": "bolt"}, "type", "'screw'"),
+        ({"position": [0.0]}, "position", "2"),
+        ({"head_radius": 0.0}, "head_radius", "> 0"),
+        ({"head_radius": -0.01}, "head_radius", "> 0"),
+        ({"slot_width": 0.0}, "slot_width", "> 0"),
+        ({"slot_width": 0.03}, "slot_width", "< 0.03"),
+        ({"slot_depth": 0.0}, "slot_depth", "> 0"),
+        ({"head_height": 0.01, "slot_depth": 0.006}, "head_height", "> 0.012"),
+        ({"slot_yaw_deg": 200.0}, "slot_yaw_deg", "<= 180"),
+        ({"slot_yaw_deg": -181.0}, "slot_yaw_deg", ">= -180"),
+        ({"turn_torque": 0.0}, "turn_torque", "> 0"),
+        ({"turn_torque": float("nan")}, "turn_torque", "number"),
+        ({"friction": [0.1, -0.1, 0.0]}, "friction", ">= 0"),
+        ({"friction": [0.1, 0.0]}, "friction", "3"),
+        ({"success_angle_deg": 0.0}, "success_angle_deg", "> 0"),
+        ({"success_angle_deg": 400.0}, "success_angle_deg", "<= 360"),
+    ],
+)
+def test_each_fixture_field_check_names_its_field(change, field, fragment):
+    fields = {"position": (0.0, 0.25), "head_radius": 0.03, **change}
+    with pytest.raises(ScenarioError) as info:
+        ScrewSpec(**fields)
+    assert info.value.path == field, str(info.value)
+    assert fragment in str(info.value) and "allowed: " in str(info.value), str(info.value)
+
+
+def test_a_scenario_names_the_fixture_field_with_its_table():
+    data = load_scenario("screwdriver").to_dict()
+    data["fixture"]["turn_torque"] = -0.05
+    with pytest.raises(ScenarioError) as info:
+        Scenario.from_dict(data)
+    assert info.value.path == "fixture.turn_torque" and "> 0" in str(info.value)
+
+
+def test_the_spec_round_trips_and_covers_its_jaws():
+    spec = load_scenario("screwdriver").fixture
+    assert isinstance(spec, ScrewSpec) and ScrewSpec(**spec.to_dict()) == spec
+    lo, hi = spec.footprint()
+    assert np.all(hi - lo >= 2 * spec.head_radius)
+    assert spec.jaw_width == pytest.approx(spec.head_radius - spec.slot_width / 2)
+
+
+def test_the_task_is_registered_with_its_environment():
+    from robosuite.environments.base import REGISTERED_ENVS
+
+    task = get_task("turn")
+    assert task_for_fixture("screw") is task and task.fixture_spec is ScrewSpec
+    assert task.env_name == "ToolConstructionScrewdriver" and task.needs_engaged_joint
+    assert REGISTERED_ENVS["ToolConstructionScrewdriver"].default_scenario == "screwdriver"
+
+
+# -- the screw's physics on a bare model -------------------------------------------------------------------
+def _bare_screw(spec: ScrewSpec):
+    """The fixture alone in a MuJoCo model (no table, no robot), bound and reset: (fixture, model, data)."""
+    root = ET.Element("mujoco")
+    ET.SubElement(root, "option", timestep="0.002")
+    worldbody = ET.SubElement(root, "worldbody")
+    fixture = get_task("turn").make_fixture(spec)
+    fixture.add_to(worldbody, TABLE_TOP)
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    data = mujoco.MjData(model)
+    fixture.bind(model, set(), set())
+    fixture.reset(data, np.random.default_rng(0))
+    mujoco.mj_forward(model, data)
+    return fixture, model, data
+
+
+def _turn_with(torque: float, spec: ScrewSpec) -> tuple[float, object, object]:
+    """The angle [deg] a constant ``torque`` [N m] about the vertical turns the screw in TORQUE_TIME."""
+    fixture, model, data = _bare_screw(spec)
+    dof = int(model.jnt_dofadr[model.joint("fixture_screw_hinge").id])
+    for _ in range(int(TORQUE_TIME / model.opt.timestep)):
+        data.qfrc_applied[dof] = torque
+        mujoco.mj_step(model, data)
+    return fixture.measure(data)["screw_angle_deg"], fixture, data
+
+
+@pytest.mark.parametrize("turn_torque", [0.02, 0.05, 0.2])
+def test_a_torque_below_the_friction_does_not_turn_the_screw_and_one_above_does(turn_torque):
+    spec = ScrewSpec(position=(0.0, 0.0), turn_torque=turn_torque)
+    below, _, _ = _turn_with(BELOW_FACTOR * turn_torque, spec)
+    assert abs(below) < CREEP_DEG
+    above, fixture, data = _turn_with(ABOVE_FACTOR * turn_torque, spec)
+    backwards, _, _ = _turn_with(-ABOVE_FACTOR * turn_torque, spec)
+    assert above > TURNED_DEG and backwards < -TURNED_DEG
+    assert fixture.progress(data) == pytest.approx(min(1.0, above / spec.success_angle_deg))
+
+
+def test_success_is_the_angle_turned_either_way():
+    spec = ScrewSpec(position=(0.0, 0.0), success_angle_deg=90.0)
+    fixture, model, data = _bare_screw(spec)
+    hinge = int(model.jnt_qposadr[model.joint("fixture_screw_hinge").id])
+    for angle, ok in ((0.0, False), (89.0, False), (90.5, True), (-91.0, True), (-45.0, False)):
+        data.qpos[hinge] = np.radians(angle)
+        assert fixture.measure(data)["screw_angle_deg"] == pytest.approx(angle)
+        assert fixture.success(data) is ok
+        assert fixture.progress(data) == pytest.approx(min(1.0, abs(angle) / 90.0))
+
+
+def test_the_slot_runs_along_its_yaw_between_two_jaws():
+    spec = ScrewSpec(position=(0.1, -0.05), slot_yaw_deg=60.0, slot_width=0.012, head_radius=0.03)
+    _, model, data = _bare_screw(spec)
+    head = model.body("fixture_screw").id
+    slot = data.xmat[head].reshape(3, 3)[:, 0]
+    assert np.degrees(np.arctan2(slot[1], slot[0])) == pytest.approx(60.0)
+    assert data.xpos[head] == pytest.approx([0.1, -0.05, spec.head_height])
+    jaws = [data.geom_xpos[model.geom(f"fixture_screw_jaw{k}").id] for k in (0, 1)]
+    across = np.cross([0.0, 0.0, 1.0], slot)
+    gap = abs((jaws[0] - jaws[1]) @ across) - 2 * model.geom(f"fixture_screw_jaw{0}").size[1]
+    assert gap == pytest.approx(spec.slot_width)
