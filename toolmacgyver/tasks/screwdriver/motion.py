@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from ... import rotations
-from ...control.motions import Arm, MotionResult, Status
+from ...control.grasping import part_world_mesh
+from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to
 from ...control.pose import Pose
-from ...control.tool_test import HeldTool, Plan, Stage, ToolTest, run_tool_test
+from ...control.tool_test import HeldTool, Plan, Stage, ToolTest, heading_vector, run_tool_test
 from ...sim.boundary import ToolEnv
 
 #: The tip's centre is the mean of the blade's vertices within this distance [m] of its far end.
@@ -21,29 +22,49 @@ TIP_DEPTH = 0.002
 #: The tip first comes this high [m] above the slot's floor, then this far [m] above the jaws' tops
 #: (ENTER_CLEAR), then goes down at DOWN_SPEED [m/s] to a target PRESS [m] below the floor, so that it rests
 #: on the floor (or on the jaws, if it does not fit) with a light push.
-ABOVE = 0.08
+ABOVE = 0.10
 ENTER_CLEAR = 0.004
 DOWN_SPEED = 0.02
-PRESS = 0.002
+PRESS = 0.001
 #: The hand turns about the screw's axis by TURN_DEG [deg] (more than the success angle, since the blade
 #: has play in the slot and the hand lags the command), in TURN_STAGES moves at TURN_SPEED [rad/s].
-TURN_DEG = 115.0
+TURN_DEG = 120.0
 TURN_STAGES = 5
 TURN_SPEED = 0.6
-#: The blade's wide axis goes along the slot one way or the other (0 or 180 deg from the slot's direction),
-#: and the turn may be either way (+1: counter-clockwise seen from above): the (alignment [deg], sense)
-#: pairs tried, in order.
-OPTIONS = ((0.0, 1.0), (0.0, -1.0), (180.0, 1.0), (180.0, -1.0))
+#: A turn stage ends within this angle [rad] of its goal, or is accepted as stopped by the screw.
+TURN_ANGLE_TOLERANCE = 0.1
+#: The turn is checked with the IK every TRACE_STEP_DEG [deg]; a joint moving more than TRACE_JUMP [rad] in
+#: one step is a change of arm posture.
+TRACE_STEP_DEG = 5.0
+TRACE_JUMP = 0.3
+#: What is tried, in order: the blade's wide axis along the slot one way or the other (0 or 180 deg from the
+#: slot's direction), the turn either way (+1: counter-clockwise seen from above), and the blade leaning in
+#: its own plane (the slot's) by TILTS_DEG [deg] from the vertical, which changes the hand's orientation but
+#: not how the tip sits in the slot.
+ALIGNMENTS_DEG = (0.0, 180.0)
+SENSES = (1.0, -1.0)
+TILTS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
+#: Above the screw the hand holds still for HOLD_STEPS steps before the blade is read again, REREADS times;
+#: then the tip waits above the jaws while its measured centre is brought within CENTRE_TOL [m] of the
+#: screw's axis, in at most CENTRE_PASSES moves.
+HOLD_STEPS = 15
+REREADS = 2
+CENTRE_TOL = 0.0005
+CENTRE_PASSES = 3
 #: Speed [m/s] of the lift off the screw at the end.
 LIFT_SPEED = 0.1
 DOWN = np.array([0.0, 0.0, -1.0])
 UP = -DOWN
 
 
-def blade_axes(tool: HeldTool) -> dict[str, np.ndarray]:
+def blade_axes(tool: HeldTool, wide_hint: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The blade's geometry in the handle's frame: ``long`` (3,) its long axis, pointing away from the grip,
     ``wide`` (3,) its widest cross axis (along the edge of its tip), ``thin`` (3,) its face normal, and
-    ``tip`` (3,) [m] the centre of its far end (the mean of the vertices within :data:`TIP_DEPTH` of it)."""
+    ``tip`` (3,) [m] the centre of its far end (the mean of the vertices within :data:`TIP_DEPTH` of it).
+
+    With ``wide_hint`` (3,) (the blade read before), ``wide`` is that axis made square to the new ``long``:
+    reading the blade again must not turn the hand about it (a square bar's cross axes are any pair, and an
+    axis's sign is arbitrary)."""
     points = tool.head_points
     centroid = points.mean(axis=0)
     axes = np.linalg.eigh(np.cov((points - centroid).T))[1]  # columns by increasing spread
@@ -51,6 +72,10 @@ def blade_axes(tool: HeldTool) -> dict[str, np.ndarray]:
     grip = tool.part.inverse().apply(tool.site.position)
     if long @ (centroid - grip) < 0:
         long = -long
+    if wide_hint is not None:
+        wide = wide_hint - (wide_hint @ long) * long
+        wide /= np.linalg.norm(wide)
+        thin = np.cross(long, wide)
     along = points @ long
     tip = points[along >= along.max() - TIP_DEPTH].mean(axis=0)
     return {"long": long, "wide": wide, "thin": thin, "tip": tip}
@@ -72,59 +97,186 @@ class TurnScrew(ToolTest):
             "slot": slot,
             "slot_depth": float(env.fixture.spec.slot_depth),
             "needed_deg": float(env.fixture.spec.success_angle_deg),
-            "grip": tool.site.position,
             "handle": tool.handle,
-            **blade_axes(tool),
+            "offset": np.zeros(3),
         }
 
     def direction(self, env: ToolEnv, context: dict) -> np.ndarray:
         return context["slot"]
 
     def options(self, context: dict):
-        return list(OPTIONS)
+        return [
+            (alignment, (sense, tilt))
+            for tilt in TILTS_DEG
+            for alignment in ALIGNMENTS_DEG
+            for sense in SENSES
+        ]
 
     def plan(self, env: ToolEnv, tool: HeldTool, heading: np.ndarray, context: dict, option=None):
-        sense = 1.0 if option is None else float(option)
-        # The blade straight down, its tip's edge along ``heading`` (the slot, one way or the other).
-        start = rotations.align_vectors(
-            np.array([DOWN, heading]), np.array([context["long"], context["wide"]]), weights=[10.0, 1.0]
-        )
-        floor, tip = context["target"], context["tip"]
-        at = lambda rotation, height: tool.placed(rotation, tip, floor + height * UP)  # noqa: E731
-        entry = context["slot_depth"] + ENTER_CLEAR
-        stages = [
-            Stage("turn", Pose(context["grip"], at(start, ABOVE).quat_wxyz), contact_ok=True),
-            Stage("above", at(start, ABOVE)),
-            Stage("enter", at(start, entry), speed=DOWN_SPEED),
-            Stage("down", at(start, -PRESS), speed=DOWN_SPEED, contact_ok=True),
+        sense, tilt_deg = (1.0, 0.0) if option is None else option
+        context.update(heading=heading, sense=sense, tilt_deg=tilt_deg)
+        self.orient(context, tool)
+        return self.approach_stages(context)
+
+    def approach_stages(self, context: dict) -> list[Stage]:
+        """Above the screw, just above the jaws, and down in the slot, for the blade as last read."""
+        return [
+            Stage("above", self.tip_at(context, 0.0, ABOVE)),
+            Stage("enter", self.tip_at(context, 0.0, self.entry(context)), speed=DOWN_SPEED),
+            Stage("down", self.tip_at(context, 0.0, -PRESS), speed=DOWN_SPEED, contact_ok=True),
         ]
-        for k in range(1, TURN_STAGES + 1):
-            yaw = sense * np.radians(TURN_DEG) * k / TURN_STAGES
-            stages.append(
-                Stage(
-                    f"screw{k}",
-                    at(rotations.matrix_from_yaw(yaw) @ start, -PRESS),
-                    angle_tolerance=0.1,
-                    contact_ok=True,
-                    options={"angular_speed": TURN_SPEED},
+
+    @staticmethod
+    def orient(context: dict, tool: HeldTool) -> None:
+        """Work out, for ``tool`` as it is held now, the handle's rotation that puts the blade down, its tip's
+        edge along ``context["heading"]`` (the slot, one way or the other), leaning in the slot's plane by
+        ``context["tilt_deg"]``, and how far its lowest corner lies below its tip's centre [m]."""
+        context.update(blade_axes(tool, context.get("wide")), tool=tool)
+        heading = context["heading"]
+        lean = rotations.matrix_from_rotvec(np.cross(UP, heading) * np.radians(context["tilt_deg"]))
+        start = rotations.align_vectors(
+            np.array([lean @ DOWN, lean @ heading]),
+            np.array([context["long"], context["wide"]]),
+            weights=[10.0, 1.0],
+        )
+        drop = float((start @ context["tip"])[2] - (tool.head_points @ start.T)[:, 2].min())
+        context.update(start=start, drop=drop)
+
+    @staticmethod
+    def entry(context: dict) -> float:
+        """Height [m] above the slot's floor where the tip waits before it goes in: just above the jaws."""
+        return context["slot_depth"] + ENTER_CLEAR
+
+    @staticmethod
+    def tip_at(context: dict, yaw: float, height: float) -> Pose:
+        """The hand pose that holds the blade down, turned ``yaw`` [rad] (in the plan's sense) from its start
+        along the slot, its lowest point ``height`` [m] above the slot's floor, its tip on the screw's axis
+        (corrected by ``context["offset"]``, the error of the tip's place measured while it waited)."""
+        rotation = rotations.matrix_from_yaw(context["sense"] * yaw) @ context["start"]
+        target = context["target"] + context["offset"] + (height + context["drop"]) * UP
+        return context["tool"].placed(rotation, context["tip"], target)
+
+    def feasible(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict) -> Plan | None:
+        """The plan, if the arm can follow it (:meth:`followable`)."""
+        if not self.followable(arm, plan.stages, context):
+            return None
+        context["option"] = (plan.heading_deg, plan.extra["option"])
+        return plan
+
+    def followable(self, arm: Arm, stages, context: dict) -> bool:
+        """Whether the arm can follow ``stages`` and then the turn: the IK is solved for each stage from the
+        last one's joints, then traced round the screw's axis in steps of :data:`TRACE_STEP_DEG`, and no step
+        of the turn may move a joint more than :data:`TRACE_JUMP` [rad] (a change of arm posture, which the
+        hand could not make while it holds the blade in the slot)."""
+        q = arm.joints
+        for stage in stages:
+            ik = arm.reach(stage.pose, q_start=q)
+            if not ik.converged:
+                return False
+            q = ik.q
+        steps = int(np.ceil(TURN_DEG / TRACE_STEP_DEG))
+        for k in range(1, steps + 1):
+            ik = arm.reach(self.tip_at(context, np.radians(TURN_DEG * k / steps), -PRESS), q_start=q)
+            if not ik.converged or np.abs(ik.q - q).max() > TRACE_JUMP:
+                return False
+            q = ik.q
+        return True
+
+    def replan(self, env: ToolEnv, arm: Arm, context: dict, tool: HeldTool) -> bool:
+        """Choose again, for the blade as read now, the first option the arm can follow (the present one
+        first); False when there is none."""
+        options = [context["option"], *(o for o in self.options(context) if o != context["option"])]
+        for alignment, (sense, tilt_deg) in options:
+            heading = heading_vector(context["slot"], alignment)
+            context.update(heading=heading, sense=sense, tilt_deg=tilt_deg)
+            self.orient(context, tool)
+            if self.followable(arm, self.approach_stages(context), context):
+                context["option"] = (alignment, (sense, tilt_deg))
+                return True
+        return False
+
+    def approach(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict, record) -> MotionResult | None:
+        """Come above the screw blade down and hold still; read the blade again (a fresh magnet joint gives
+        a little under the blade's weight, which changes as the tool turns over) and choose the option
+        again for it, :data:`REREADS` times; then go down to just above the jaws and put the tip's measured
+        centre over the screw's axis."""
+        for _ in range(REREADS):
+            failed = self.move(env, arm, record, plan, "above", self.tip_at(context, 0.0, ABOVE))
+            if failed:
+                return failed
+            for _ in range(HOLD_STEPS):
+                arm.step(arm.commanded_pose, CLOSE)
+            if not self.replan(env, arm, context, HeldTool(env, arm, context["handle"])):
+                return record.result(
+                    Status.UNREACHABLE, f"{self.unreachable} (blade read again)", heading_deg=plan.heading_deg
                 )
+        for _ in range(CENTRE_PASSES):
+            pose = self.tip_at(context, 0.0, self.entry(context))
+            failed = self.move(env, arm, record, plan, "enter", pose, speed=DOWN_SPEED)
+            if failed:
+                return failed
+            error = context["target"] - self.tip_now(env, context)
+            error[2] = 0.0
+            if np.linalg.norm(error) < CENTRE_TOL:
+                break
+            context["offset"] = context["offset"] + error
+        context["centring_error"] = float(np.linalg.norm(error))
+        return None
+
+    @staticmethod
+    def move(env: ToolEnv, arm: Arm, record, plan: Plan, name: str, pose: Pose, **kwargs):
+        """A move of the approach: None, or the failed result."""
+        moved = move_to(env, pose, gripper=CLOSE, arm=arm, tolerance=0.02, angle_tolerance=0.1, **kwargs)
+        return None if moved.ok else record.failure_of(moved, f"during {name}", heading_deg=plan.heading_deg)
+
+    @staticmethod
+    def tip_now(env: ToolEnv, context: dict) -> np.ndarray:
+        """The centre (3,) [m] of the blade's tip in the world now, from the blade's own vertices."""
+        points = np.vstack([part_world_mesh(env, p).vertices for p in context["tool"].heads])
+        long = Pose(*env.part_pose(context["handle"])).rotation @ context["long"]
+        along = points @ long
+        return points[along >= along.max() - TIP_DEPTH].mean(axis=0)
+
+    def turn_stages(self, context: dict) -> list[Stage]:
+        """The turn about the screw's axis and the lift, the blade's lowest point held :data:`PRESS` [m]
+        below where it came to rest (``context["rest"]`` [m] above the slot's floor), so it presses lightly
+        whether it is in the slot or on the jaws."""
+        height = context["rest"] - PRESS
+        turn = [
+            Stage(
+                f"screw{k}",
+                self.tip_at(context, np.radians(TURN_DEG * k / TURN_STAGES), height),
+                angle_tolerance=TURN_ANGLE_TOLERANCE,
+                contact_ok=True,
+                options={"angular_speed": TURN_SPEED},
             )
-        final = rotations.matrix_from_yaw(sense * np.radians(TURN_DEG)) @ start
-        stages.append(Stage("lift", at(final, ABOVE), speed=LIFT_SPEED, tolerance=0.02, required=False))
-        return stages
+            for k in range(1, TURN_STAGES + 1)
+        ]
+        lift = self.tip_at(context, np.radians(TURN_DEG), ABOVE)
+        return [*turn, Stage("lift", lift, speed=LIFT_SPEED, tolerance=0.02, required=False)]
 
     def perform(self, env: ToolEnv, arm: Arm, plan: Plan, context: dict, record) -> MotionResult | None:
-        """The stages as moves (see :meth:`ToolTest.perform`), noting where the tip came to rest after
-        ``down`` (``tip_above_floor`` [m]: about 0 in the slot, the slot's depth on the jaws)."""
-        moved_by_name = context.setdefault("moved", {})
-        for stage in plan.stages:
-            moved = moved_by_name[stage.name] = stage.run(env, arm)
-            if stage.name == "down":
-                position, quat = env.part_pose(context["handle"])
-                tip = Pose(position, quat).apply(context["tip"])
-                context["tip_above_floor"] = float(tip[2] - context["target"][2])
-            if stage.required and not moved.ok and not (stage.contact_ok and moved.status is Status.BLOCKED):
-                return record.failure_of(moved, f"during {stage.name}", heading_deg=plan.heading_deg)
+        """Down into the slot (or onto the jaws), then :meth:`turn_stages`, each a move (see
+        :meth:`ToolTest.perform`); where the blade's lowest point came to rest after ``down`` is
+        ``tip_above_floor`` [m] (about 0 in the slot, the slot's depth on the jaws)."""
+        down = Stage("down", self.tip_at(context, 0.0, -PRESS), speed=DOWN_SPEED, contact_ok=True)
+        failed = self.run_stage(env, arm, down, plan, context, record)
+        if failed:
+            return failed
+        lowest = min(part_world_mesh(env, p).vertices[:, 2].min() for p in context["tool"].heads)
+        context["rest"] = context["tip_above_floor"] = float(lowest - context["target"][2])
+        for stage in self.turn_stages(context):
+            failed = self.run_stage(env, arm, stage, plan, context, record)
+            if failed:
+                return failed
+        return None
+
+    @staticmethod
+    def run_stage(env: ToolEnv, arm: Arm, stage: Stage, plan: Plan, context: dict, record):
+        """Run ``stage`` (its result in ``context["moved"]``): None, or the failed result that stops the test."""
+        moved = context.setdefault("moved", {})[stage.name] = stage.run(env, arm)
+        if stage.required and not moved.ok and not (stage.contact_ok and moved.status is Status.BLOCKED):
+            return record.failure_of(moved, f"during {stage.name}", heading_deg=plan.heading_deg)
         return None
 
     def measure(self, env: ToolEnv, plan: Plan, context: dict) -> dict:
@@ -132,7 +284,10 @@ class TurnScrew(ToolTest):
             "screw_angle_deg": env.fixture.measure(env.mj_data)["screw_angle_deg"],
             "needed_deg": context["needed_deg"],
             "tip_above_floor": context.get("tip_above_floor"),
-            "turn_sense": plan.extra["option"],
+            "alignment_deg": context["option"][0],
+            "turn_sense": context["option"][1][0],
+            "tilt_deg": context["option"][1][1],
+            "centring_error": context.get("centring_error"),
         }
 
     def missed(self, env: ToolEnv, details: dict) -> str:
@@ -148,8 +303,8 @@ def turn_screw(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> Mot
     """Put the held screwdriver's blade in the screw's slot and turn the screw about its axis.
 
     The tool is first lifted clear of the table and turned blade down where it is. Its blade is held
-    straight down above the screw, the wide edge of its tip along the slot (:data:`OPTIONS`: either way
-    along the slot, turning either way, the first the arm can reach), lowered at :data:`DOWN_SPEED` [m/s]
+    down above the screw, the wide edge of its tip along the slot (either way along it, turning either way,
+    leaning by :data:`TILTS_DEG` in the slot's plane: the first the arm can follow), lowered at :data:`DOWN_SPEED` [m/s]
     towards :data:`PRESS` [m] below the slot's floor, turned :data:`TURN_DEG` [deg] about the screw's axis at
     :data:`TURN_SPEED` [rad/s], and lifted off. ``ok`` is the environment's success check (the screw turned
     ``success_angle_deg`` with the tool whole); ``details``: ``screw_angle_deg`` [deg] (signed),
