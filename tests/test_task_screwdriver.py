@@ -139,3 +139,43 @@ def test_the_slot_runs_along_its_yaw_between_two_jaws():
     across = np.cross([0.0, 0.0, 1.0], slot)
     gap = abs((jaws[0] - jaws[1]) @ across) - 2 * model.geom(f"fixture_screw_jaw{0}").size[1]
     assert gap == pytest.approx(spec.slot_width)
+
+
+# -- real builds (slow) ------------------------------------------------------------------------------------
+#: The fitting blade's joint must carry the turn with this margin: its peak load at most its rating over it.
+LOAD_MARGIN = 1.5
+#: A blade in the slot rests within this [m] of its floor; one too thick rests on the jaws, at least
+#: ON_JAWS of the slot's depth above it.
+IN_SLOT = 0.002
+ON_JAWS = 0.5
+#: The blade that does not fit turns the screw at most this fraction of the angle needed (a corner of the
+#: bar dipping into the slot catches a jaw for a moment before the soft joint lets it slip).
+MISS_FRACTION = 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_the_thick_bar_rests_on_the_jaws_and_the_flat_strip_turns_the_screw(tmp_path, robot):
+    """Known attachments, seed 0: A+C ranks first, its 20 mm bar cannot enter the 10 mm slot and the screw is
+    not turned far enough (MISSED, with the tip on the jaws); A+D, ranked second, enters and turns it at
+    least a quarter turn, its joint well within its rating. Nothing in the scene says which will fail."""
+    from toolmacgyver.build import BuildOptions, run_build
+    from toolmacgyver.control import Status
+
+    spec = load_scenario("screwdriver")
+    report = run_build("screwdriver", BuildOptions(robot=robot, seed=0, max_attempts=2, out_dir=tmp_path))
+    tried = [(a.construction, a.success) for a in report.attempts]
+    assert tried == [(("A", "C"), False), (("A", "D"), True)], [
+        (a.construction, a.reason) for a in report.attempts
+    ]
+    missed, turned = report.attempts
+    assert (missed.stage, missed.status) == ("turn", Status.MISSED), missed.reason
+    details = missed.stages[-1]["details"]
+    assert details["tip_above_floor"] > ON_JAWS * spec.fixture.slot_depth
+    assert abs(details["screw_angle_deg"]) < MISS_FRACTION * spec.fixture.success_angle_deg
+    details = turned.stages[-1]["details"]
+    assert details["tip_above_floor"] < IN_SLOT
+    assert abs(details["screw_angle_deg"]) >= spec.fixture.success_angle_deg
+    rating = min(m.strength for part in ("A", "D") for m in spec.part(part).magnets)
+    assert turned.peak_loads and max(turned.peak_loads.values()) * LOAD_MARGIN <= rating
+    assert not any(e["kind"] == "broke" for e in turned.events if e["source"] == "magnet")

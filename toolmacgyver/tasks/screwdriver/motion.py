@@ -2,8 +2,8 @@
 
 The motion knows the tool only through its geometry (the blade's long, wide and thin axes and its tip, read
 from the vertices of the parts joined to the handle), never which construction it is: a blade too thick for
-the slot comes to rest on the jaws and slides over them, and a magnet too weak for the torque lets go, both
-because the physics says so.
+the slot comes to rest on the jaws and turns over them without turning the screw, and a joint that cannot
+carry the torque lets go or gives, because the physics says so.
 """
 
 from __future__ import annotations
@@ -26,6 +26,9 @@ ABOVE = 0.10
 ENTER_CLEAR = 0.004
 DOWN_SPEED = 0.02
 PRESS = 0.001
+#: While it turns, the blade's lowest point is held this fraction of the slot's depth above where it came
+#: to rest (see :meth:`TurnScrew.turn_stages`).
+HOVER = 0.4
 #: The hand turns about the screw's axis by TURN_DEG [deg] (more than the success angle, since the blade
 #: has play in the slot and the hand lags the command), in TURN_STAGES moves at TURN_SPEED [rad/s].
 TURN_DEG = 120.0
@@ -43,7 +46,7 @@ TRACE_JUMP = 0.3
 #: not how the tip sits in the slot.
 ALIGNMENTS_DEG = (0.0, 180.0)
 SENSES = (1.0, -1.0)
-TILTS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
+TILTS_DEG = (0.0, 10.0, -10.0, 20.0, -20.0)
 #: Above the screw the hand holds still for HOLD_STEPS steps before the blade is read again, REREADS times;
 #: then the tip waits above the jaws while its measured centre is brought within CENTRE_TOL [m] of the
 #: screw's axis, in at most CENTRE_PASSES moves.
@@ -238,10 +241,11 @@ class TurnScrew(ToolTest):
         return points[along >= along.max() - TIP_DEPTH].mean(axis=0)
 
     def turn_stages(self, context: dict) -> list[Stage]:
-        """The turn about the screw's axis and the lift, the blade's lowest point held :data:`PRESS` [m]
-        below where it came to rest (``context["rest"]`` [m] above the slot's floor), so it presses lightly
-        whether it is in the slot or on the jaws."""
-        height = context["rest"] - PRESS
+        """The turn about the screw's axis and the lift, the blade's lowest point held :data:`HOVER` of the
+        slot's depth above where it came to rest (``context["rest"]`` [m] above the slot's floor): a blade in
+        the slot still has most of its depth between the jaws, and one resting on them (a corner of it sunk
+        into the slot where it leans) comes clear of them rather than grinding on them."""
+        height = context["rest"] + HOVER * context["slot_depth"]
         turn = [
             Stage(
                 f"screw{k}",
@@ -302,13 +306,15 @@ class TurnScrew(ToolTest):
 def turn_screw(env: ToolEnv, handle_part: str, *, arm: Arm | None = None) -> MotionResult:
     """Put the held screwdriver's blade in the screw's slot and turn the screw about its axis.
 
-    The tool is first lifted clear of the table and turned blade down where it is. Its blade is held
-    down above the screw, the wide edge of its tip along the slot (either way along it, turning either way,
-    leaning by :data:`TILTS_DEG` in the slot's plane: the first the arm can follow), lowered at :data:`DOWN_SPEED` [m/s]
-    towards :data:`PRESS` [m] below the slot's floor, turned :data:`TURN_DEG` [deg] about the screw's axis at
-    :data:`TURN_SPEED` [rad/s], and lifted off. ``ok`` is the environment's success check (the screw turned
-    ``success_angle_deg`` with the tool whole); ``details``: ``screw_angle_deg`` [deg] (signed),
-    ``needed_deg``, ``tip_above_floor`` [m] (after the descent), ``turn_sense``, ``peak_loads`` [N],
-    ``heading_deg``.
+    The tool is lifted clear of the table and brought blade down above the screw, the wide edge of its tip
+    along the slot (either way along it, turning either way, leaning by :data:`TILTS_DEG` in the slot's
+    plane: the first the arm can follow); the blade is read again there, and its tip is centred over the
+    screw's axis just above the jaws. It goes down at :data:`DOWN_SPEED` [m/s] towards :data:`PRESS` [m]
+    below the slot's floor, comes to rest in the slot or on the jaws, rises :data:`HOVER` of the slot's depth
+    and turns :data:`TURN_DEG` [deg] about the screw's axis at :data:`TURN_SPEED` [rad/s], then lifts off.
+    ``ok`` is the environment's success check (the screw turned ``success_angle_deg`` with the tool whole);
+    ``details``: ``screw_angle_deg`` [deg] (signed), ``needed_deg``, ``tip_above_floor`` [m] (where the
+    blade's lowest point came to rest), ``alignment_deg``, ``turn_sense``, ``tilt_deg``, ``centring_error``
+    [m], ``peak_loads`` [N], ``heading_deg``.
     """
     return run_tool_test(TurnScrew(), env, handle_part, arm=arm)
