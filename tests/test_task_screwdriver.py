@@ -141,6 +141,50 @@ def test_the_slot_runs_along_its_yaw_between_two_jaws():
     assert gap == pytest.approx(spec.slot_width)
 
 
+# -- the blade's geometry, on a stand-in for the held tool ------------------------------------------------
+#: Axes are recovered to this [rad-ish, unit vectors] and the tip to this [m].
+AXIS_TOL = 1e-9
+TIP_TOL = 1e-9
+
+
+class _Held:
+    """What :func:`blade_axes` reads of a held tool: the heads' vertices in the handle's frame, the handle's
+    pose and the grip."""
+
+    def __init__(self, points, grip):
+        from toolmacgyver.control.pose import Pose
+
+        self.head_points = np.asarray(points, dtype=float)
+        self.part = Pose(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+        self.site = Pose(np.asarray(grip, dtype=float), np.array([1.0, 0.0, 0.0, 0.0]))
+
+
+def _box_corners(half, centre, rotation):
+    signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
+    return centre + (signs * half) @ rotation.T
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_blade_axes_and_tip_follow_the_blade_however_it_is_turned(seed):
+    from scipy.spatial.transform import Rotation
+
+    from toolmacgyver.tasks.screwdriver.motion import blade_axes
+
+    rotation = Rotation.random(random_state=seed).as_matrix()
+    half, centre = np.array([0.05, 0.01, 0.004]), np.array([0.0, 0.0, 0.1])
+    held = _Held(_box_corners(half, rotation @ centre, rotation), grip=np.zeros(3))
+    axes = blade_axes(held)
+    long = rotation[:, 0] * np.sign(rotation[:, 0] @ (rotation @ centre))
+    assert axes["long"] == pytest.approx(long, abs=AXIS_TOL)  # away from the grip
+    assert abs(axes["wide"] @ rotation[:, 1]) == pytest.approx(1.0, abs=AXIS_TOL)
+    assert abs(axes["thin"] @ rotation[:, 2]) == pytest.approx(1.0, abs=AXIS_TOL)
+    assert axes["tip"] == pytest.approx(rotation @ centre + half[0] * long, abs=TIP_TOL)
+    # read again with the last wide axis as a hint: the same axis, sign and all, whatever eigh returns
+    hinted = blade_axes(held, -axes["wide"])
+    assert hinted["wide"] == pytest.approx(-axes["wide"], abs=AXIS_TOL)
+    assert hinted["thin"] == pytest.approx(np.cross(hinted["long"], hinted["wide"]), abs=AXIS_TOL)
+
+
 # -- real builds (slow) ------------------------------------------------------------------------------------
 #: The fitting blade's joint must carry the turn with this margin: its peak load at most its rating over it.
 LOAD_MARGIN = 1.5
