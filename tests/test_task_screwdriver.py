@@ -12,7 +12,10 @@ import pytest
 
 from toolmacgyver.scenario import Scenario, ScenarioError, load_scenario
 from toolmacgyver.tasks import get_task, task_for_fixture
-from toolmacgyver.tasks.screwdriver import ScrewSpec
+
+#: The [fixture] dataclass, through the registry: importing ``toolmacgyver.tasks.screwdriver`` here would
+#: register it before the registry loads the built-in tasks, changing their order (which error messages list).
+ScrewSpec = get_task("turn").fixture_spec
 
 #: Where the bare-model screw stands (table top at the origin) and how long a torque is applied to it [s].
 TABLE_TOP = np.zeros(3)
@@ -78,6 +81,19 @@ def test_the_task_is_registered_with_its_environment():
     assert task_for_fixture("screw") is task and task.fixture_spec is ScrewSpec
     assert task.env_name == "ToolConstructionScrewdriver" and task.needs_engaged_joint
     assert REGISTERED_ENVS["ToolConstructionScrewdriver"].default_scenario == "screwdriver"
+
+
+def test_the_robosuite_environment_makes_resets_and_steps():
+    import robosuite
+
+    env = robosuite.make("ToolConstructionScrewdriver", robots="Panda", seed=0)
+    try:
+        env.reset()
+        _, reward, _, info = env.step(np.zeros(env.action_dim))
+        assert env.tool_task.name == "turn" and info["success"] is False and reward == 0.0
+        assert env.fixture.measure(env.mj_data)["screw_angle_deg"] == pytest.approx(0.0, abs=CREEP_DEG)
+    finally:
+        env.close()
 
 
 # -- the screw's physics on a bare model -------------------------------------------------------------------
