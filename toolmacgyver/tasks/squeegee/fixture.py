@@ -9,7 +9,7 @@ from ...sim.fixtures import Fixture, add_body, add_solid, new_element, new_geom
 
 #: Bead friction (sliding, torsional, rolling; condim 6): rolling friction stops a swept bead soon after the
 #: blade does, instead of letting it roll on.
-BEAD_FRICTION = "0.6 0.005 0.001"
+BEAD_FRICTION = "0.3 0.005 0.001"
 #: Each bead starts within this [m] of its place in the rows (drawn at every reset).
 JITTER = 0.003
 #: The goal is painted this thick [m] on the table top (visual only).
