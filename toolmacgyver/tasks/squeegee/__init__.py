@@ -1,8 +1,8 @@
-"""The squeegee: beads lie in a lane across the table; the built squeegee comes down beyond them and sweeps them
-into a goal region near the robot.
+"""The squeegee (issue 19): beads lie in a lane across the table; the built squeegee's blade comes down behind
+them and pushes them along the table into a goal region beyond.
 
-What matters is the blade: it clears only the beads in its own width, so a blade narrower than the lane leaves
-the others where they lay, and it must stay low on the table, or the beads pass under it.
+What matters is the blade: it moves only the beads in its own width, so a blade narrower than the lane leaves
+the others where they lay, and it must stay on the table, or the beads pass under it.
 
 Success: at least ``success_beads`` beads inside the goal region, swept there by a tool whose magnet joint is
 engaged.
@@ -50,6 +50,12 @@ class BeadsSpec:
         _set(self, "bead_mass", check.real(self.bead_mass, "bead_mass", gt=0.0))
         _set(self, "goal_size", check.vector(self.goal_size, "goal_size", 2, gt=0.0))
         _set(self, "success_beads", check.integer(self.success_beads, "success_beads", ge=1, le=self.beads))
+        if self.rows * 2 * self.bead_radius > 2 * self.lane_size[0]:
+            raise ScenarioError(
+                f"{self.rows} rows of beads of radius {self.bead_radius:g} m do not fit along the lane",
+                path="rows",
+                allowed=f"at most {int(self.lane_size[0] / self.bead_radius)} rows",
+            )
         per_row = -(-self.beads // self.rows)
         if per_row * 2 * self.bead_radius > 2 * self.lane_size[1]:
             raise ScenarioError(
@@ -99,7 +105,7 @@ TASK = register(
         env_name="ToolConstructionSqueegee",
         scenario="squeegee",
         summary=(
-            "Build a squeegee from a handle and a blade; test it by sweeping beads into a goal "
+            "Build a squeegee from a handle and a blade; test it by pushing beads into a goal "
             "(``tasks/squeegee.toml``)."
         ),
         needs_engaged_joint=True,

@@ -52,7 +52,9 @@ class SweepBeads(ToolTest):
     def options(self, context: dict) -> list[tuple[float, Any]]:
         # The blade's long axis lies across the sweep either way round (the tool rolled half a turn about its
         # handle): the roll that turns the tool least from how it hangs in the hand first.
-        return [(h, (slope, turn)) for h in self.headings_deg for slope in HANDLE_SLOPES_DEG for turn in (0, 1)]
+        return [
+            (h, (slope, turn)) for h in self.headings_deg for slope in HANDLE_SLOPES_DEG for turn in (0, 1)
+        ]
 
     def prepare(self, env: ToolEnv, tool: HeldTool) -> dict:
         beads = env.fixture.bead_positions(env.mj_data)
@@ -92,7 +94,9 @@ class SweepBeads(ToolTest):
         start_front = context["near"] - radius - START_GAP
         end_front = context["goal"] - 2 * radius * STOP_SHORT_BEADS
         # The blade's middle on the lane's middle, across the sweep; its lowest point TABLE_CLEARANCE up.
-        origin = (start_front - front) * sweep + (float(centre @ across) - float((world @ across).mean())) * across
+        origin = (start_front - front) * sweep + (
+            float(centre @ across) - float((world @ across).mean())
+        ) * across
         origin[2] = context["table"] + TABLE_CLEARANCE - float(world[:, 2].min())
         start = tool.hand_pose(rotation, origin)
         pushed = tool.hand_pose(rotation, origin + (end_front - start_front) * sweep)

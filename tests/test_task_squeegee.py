@@ -1,0 +1,162 @@
+"""The squeegee task (issue 19): its [fixture] spec's checks, the beads fixture's measures, and the build.
+
+The e2e tests build with the real simulator, known attachments, seed 0: B+C, ranked first, has a blade narrower
+than the lane of beads and leaves the outer ones where they lay; B+D, ranked lower, pushes them all into the goal.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from toolmacgyver.scenario import Scenario, ScenarioError, load_scenario
+from toolmacgyver.tasks import get_task, task_for_fixture
+from toolmacgyver.tasks.squeegee import BeadsSpec
+
+#: The seed of the environment tests and of the e2e builds.
+SEED = 0
+#: How far [m] a bead may start from its place in the rows (the fixture's jitter) plus settling.
+START_TOL = 0.004
+
+
+def _data(**changes) -> dict:
+    data = load_scenario("squeegee").to_dict()
+    data["fixture"].update(changes)
+    return data
+
+
+# -- the task and its scenario ---------------------------------------------------------------------------
+def test_the_squeegee_is_a_registered_task_with_its_environment_and_scenario():
+    from robosuite.environments.base import REGISTERED_ENVS
+
+    task = get_task("sweep_beads")
+    assert task_for_fixture("beads") is task and task.needs_engaged_joint
+    assert task.env_name == "ToolConstructionSqueegee" and task.env_name in REGISTERED_ENVS
+    spec = load_scenario("squeegee")
+    assert spec.task == "sweep_beads" and isinstance(spec.fixture, BeadsSpec)
+    assert 4 <= len(spec.parts) <= 6 and spec.reference_tool == "squeegee"
+
+
+def test_the_lane_is_wider_than_the_narrow_blade_and_narrower_than_the_wide_one():
+    """The scene's premise, in its numbers: C is as wide as the reference's blade, D wider than the lane."""
+    spec = load_scenario("squeegee")
+    lane = 2 * spec.fixture.lane_size[1]
+    narrow, wide = 2 * spec.part("C").size[1], 2 * spec.part("D").size[1]
+    assert narrow < lane < wide
+    assert narrow == pytest.approx(spec.reference_params["blade_width"])
+
+
+def test_the_spec_round_trips_and_its_footprint_covers_lane_and_goal():
+    spec = load_scenario("squeegee").fixture
+    assert BeadsSpec(**spec.to_dict()) == spec
+    lo, hi = spec.footprint()
+    for centre, half in ((spec.position, spec.lane_size), (spec.goal_position, spec.goal_size)):
+        assert np.all(lo <= np.subtract(centre, half)) and np.all(np.add(centre, half) <= hi)
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "fragment"),
+    [
+        ({"type": "bead"}, "fixture.type", "'bead'"),
+        ({"position": [0.0]}, "fixture.position", "got 1 values"),
+        ({"goal_position": "far"}, "fixture.goal_position", "expected a list"),
+        ({"lane_size": [0.02, 0.0]}, "fixture.lane_size", "> 0"),
+        ({"beads": 0}, "fixture.beads", ">= 1"),
+        ({"beads": 201}, "fixture.beads", "<= 200"),
+        ({"rows": 11}, "fixture.rows", "<= 10"),
+        ({"bead_radius": 0.02}, "fixture.bead_radius", "< 0.02"),
+        ({"bead_mass": -0.003}, "fixture.bead_mass", "> 0"),
+        ({"goal_size": [0.05, 0.13, 0.0]}, "fixture.goal_size", "got 3 values"),
+        ({"success_beads": 11}, "fixture.success_beads", "<= 10"),
+        ({"success_beads": 0}, "fixture.success_beads", ">= 1"),
+        ({"rows": 4}, "fixture.rows", "do not fit along the lane"),
+        ({"beads": 40, "rows": 2}, "fixture.beads", "do not fit in a row across the lane"),
+        ({"goal_position": [0.0, 0.24]}, "fixture.goal_position", "overlap"),
+    ],
+)
+def test_every_fixture_check_names_its_field_and_what_is_allowed(change, field, fragment):
+    with pytest.raises(ScenarioError) as info:
+        Scenario.from_dict(_data(**change))
+    message = str(info.value)
+    assert info.value.path == field, message
+    assert fragment in message and "allowed: " in message, message
+
+
+# -- the fixture in the simulation -----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def squeegee_env():
+    import robosuite
+
+    env = robosuite.make("ToolConstructionSqueegee", robots="Panda", seed=SEED)
+    env.reset()
+    yield env
+    env.close()
+
+
+def test_the_beads_start_in_their_rows_on_the_table_the_same_for_the_same_seed(squeegee_env):
+    env = squeegee_env
+    fixture, spec = env.fixture, env.scenario.fixture
+    env.rng = np.random.default_rng(SEED)
+    env.reset()
+    first = fixture.bead_positions(env.mj_data)
+    env.rng = np.random.default_rng(SEED)
+    env.reset()
+    assert np.array_equal(first, fixture.bead_positions(env.mj_data))
+    assert len(first) == spec.beads
+    assert np.abs(first[:, :2] - fixture._places[:, :2]).max() <= START_TOL
+    assert np.allclose(first[:, 2], env.table_offset[2] + spec.bead_radius, atol=1e-3)
+    centre = np.add(env.table_offset[:2], spec.position)
+    assert np.all(np.abs(first[:, :2] - centre) <= np.add(spec.lane_size, START_TOL))
+
+
+def test_beads_count_in_the_goal_and_success_needs_enough_of_them_and_a_joint(squeegee_env):
+    env = squeegee_env
+    fixture, spec, data = env.fixture, env.scenario.fixture, env.mj_data
+    env.reset()
+    measured = fixture.measure(data)
+    assert measured["beads_in_goal"] == 0 and measured["beads_moved"] == 0
+    assert fixture.progress(data) == 0.0 and not fixture.success(data)
+    goal = fixture.goal_xy
+    for count in (spec.success_beads - 1, spec.success_beads):
+        env.reset()
+        for k in range(count):  # put k beads at the goal's centre, spread across it
+            adr = fixture._qpos[k]
+            data.qpos[adr : adr + 2] = goal + np.array([0.0, 0.01 * (k - count / 2)])
+        env.sim.forward()
+        measured = fixture.measure(data)
+        assert measured["beads_in_goal"] == count and measured["beads_moved"] == count
+        assert fixture.progress(data) == pytest.approx(min(count / spec.success_beads, 1.0))
+        assert fixture.success(data) == (count >= spec.success_beads)
+    assert not env._check_success()  # the beads are in, but no tool was built (no magnet joint engaged)
+
+
+# -- the build, e2e ----------------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+def test_the_narrow_blade_leaves_beads_beside_it_and_the_wide_one_sweeps_them(tmp_path, robot):
+    """Known attachments, seed 0: B+C ranks first (its blade matches the reference's) and misses, the beads
+    outside its width left where they lay; D+C cannot be joined (like poles); B+D, third, pushes the beads in.
+    Nothing in the scene says which will fail."""
+    from toolmacgyver.build import BuildOptions, run_build
+    from toolmacgyver.control import Status
+
+    spec = load_scenario("squeegee")
+    report = run_build("squeegee", BuildOptions(robot=robot, seed=SEED, out_dir=tmp_path))
+    assert report.ranking[0].parts == ("B", "C")
+    tried = [(a.construction, a.success) for a in report.attempts]
+    assert tried[0] == (("B", "C"), False) and tried[-1] == (("B", "D"), True), [
+        (a.construction, a.reason) for a in report.attempts
+    ]
+    first = report.attempts[0]
+    assert (first.stage, first.status) == ("sweep_beads", Status.MISSED), first.reason
+    records = [json.loads(line) for line in (tmp_path / "attempts.jsonl").read_text().splitlines()]
+    (narrow,) = [s["details"] for s in records[0]["stages"] if s["stage"] == "sweep_beads"]
+    (wide,) = [s["details"] for s in records[-1]["stages"] if s["stage"] == "sweep_beads"]
+    lane = 2 * spec.fixture.lane_size[1]
+    # the narrow blade stays on the table and still misses: the beads beside it are not in its way
+    assert narrow["beads_in_goal"] < spec.fixture.success_beads and narrow["blade_width"] < lane
+    assert narrow["blade_rise"] < spec.fixture.bead_radius
+    assert wide["beads_in_goal"] >= spec.fixture.success_beads and wide["blade_width"] > lane
+    assert not any(e["kind"] == "broke" for a in report.attempts for e in a.events if e["source"] == "magnet")
