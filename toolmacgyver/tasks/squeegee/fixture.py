@@ -8,7 +8,8 @@ import numpy as np
 from ...sim.fixtures import Fixture, add_body, add_solid, new_element, new_geom
 
 #: Bead friction (sliding, torsional, rolling; condim 6): rolling friction stops a swept bead soon after the
-#: blade does, instead of letting it roll on.
+#: blade does, instead of letting it roll on. MuJoCo takes the larger of two geoms' frictions, so against a
+#: table or a blade of higher friction theirs decides the sliding.
 BEAD_FRICTION = "0.3 0.005 0.001"
 #: Each bead starts within this [m] of its place in the rows (drawn at every reset).
 JITTER = 0.003

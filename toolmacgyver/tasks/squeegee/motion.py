@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ... import rotations
-from ...control.motions import CLOSE, Arm, MotionResult, move_to, waypoints
+from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to, waypoints
 from ...control.pose import Pose
 from ...control.tool_test import UP, HeldTool, Plan, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
@@ -128,6 +128,8 @@ class SweepBeads(ToolTest):
         moved = moved_by_name["down"] = Stage(
             "down", down.pose.translated(shift), speed=SWEEP_SPEED, contact_ok=True, options={"paced": True}
         ).run(env, arm)
+        if not moved.ok and moved.status is not Status.BLOCKED:  # blocked: the blade is on the table
+            return record.failure_of(moved, "during down", heading_deg=plan.heading_deg)
         context["heights"] = _push(env, arm, pushed.pose.translated(shift), blade, context["table"])
         lift = pushed.pose.translated(shift + LIFT * UP)
         moved_by_name["lift"] = move_to(
