@@ -13,12 +13,13 @@ width, and the others stay where they lay.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from ... import rotations
-from ...control.motions import CLOSE, Arm, MotionResult, Status, move_to, waypoints
+from ...control.motions import CLOSE, Arm, MotionResult, Status, waypoints
 from ...control.pose import Pose
 from ...control.tool_test import UP, HeldTool, Plan, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
@@ -106,7 +107,7 @@ class SweepBeads(ToolTest):
             Stage("turn", Pose(context["grip"], above.quat_wxyz), angle_tolerance=0.05, options=paced),
             Stage("above", above, angle_tolerance=0.05, options=paced),
             Stage("down", start, speed=SWEEP_SPEED, contact_ok=True, options={"paced": True}),
-            Stage("sweep", pushed, tolerance=0.015, contact_ok=True),
+            Stage("sweep", pushed),  # along the line, by _push
             Stage("lift", pushed.translated(LIFT * UP), speed=SWEEP_SPEED, contact_ok=True, required=False),
         ]
 
@@ -124,17 +125,13 @@ class SweepBeads(ToolTest):
         sag = context["table"] + TABLE_CLEARANCE + ABOVE - blade.lowest()
         context["sag"] = sag
         shift = np.array([0.0, 0.0, sag])
-        down, pushed = stages["down"], stages["sweep"]
-        moved = moved_by_name["down"] = Stage(
-            "down", down.pose.translated(shift), speed=SWEEP_SPEED, contact_ok=True, options={"paced": True}
-        ).run(env, arm)
+        down = replace(stages["down"], pose=stages["down"].pose.translated(shift))
+        moved = moved_by_name["down"] = down.run(env, arm)
         if not moved.ok and moved.status is not Status.BLOCKED:  # blocked: the blade is on the table
             return record.failure_of(moved, "during down", heading_deg=plan.heading_deg)
-        context["heights"] = _push(env, arm, pushed.pose.translated(shift), blade, context["table"])
-        lift = pushed.pose.translated(shift + LIFT * UP)
-        moved_by_name["lift"] = move_to(
-            env, lift, speed=SWEEP_SPEED, gripper=CLOSE, arm=arm, tolerance=0.01, angle_tolerance=0.06
-        )
+        context["heights"] = _push(env, arm, stages["sweep"].pose.translated(shift), blade, context["table"])
+        lift = replace(stages["lift"], pose=stages["lift"].pose.translated(shift))
+        moved_by_name["lift"] = lift.run(env, arm)
         return None
 
     def measure(self, env: ToolEnv, plan, context) -> dict:
