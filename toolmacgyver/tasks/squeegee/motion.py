@@ -4,8 +4,9 @@ table into the goal.
 The tool is held as a push broom is: the handle slopes down from the hand to the blade (by one of
 :data:`HANDLE_SLOPES_DEG`), the blade's longest axis lies across the sweep and its lowest edge just clears the
 table. Pushed, not pulled: the blade is square to the handle, so its face towards the goal leans over the beads
-and presses them onto the table; pulled, the face towards the goal leans back like a ramp and the beads ride up
-it and under the blade (measured: 0 of 10 beads moved into the goal, the blade lifted 1 cm).
+and keeps them on the table; pulled, the face towards the goal leans back like a ramp and the beads ride up it
+and pass under the blade (measured, handle at 30 deg: the beads moved 2-3 cm, none reached the goal, the blade
+rode 1 cm up).
 
 The motion knows the tool only through its geometry: a blade narrower than the lane sweeps only the beads in its
 width, and the others stay where they lay.
@@ -25,7 +26,8 @@ from ...control.tool_test import UP, HeldTool, Plan, Stage, ToolTest, run_tool_t
 from ...sim.boundary import ToolEnv
 
 #: The handle slopes down from the hand to the blade by one of these [deg], the first reachable at a heading.
-#: Shallow keeps the blade's face near upright; 60 deg put the Panda's forearm on the table (measured).
+#: Shallow keeps the blade's face near upright (at 30 deg on a table of friction 1.0 the beads jammed under the
+#: overhanging face and the blade rode over them); 60 deg put the Panda's forearm on the table (measured).
 HANDLE_SLOPES_DEG = (15.0, 20.0, 30.0)
 #: Headings [deg] of the handle about the vertical, from straight along the sweep.
 SWEEP_HEADINGS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
