@@ -1,8 +1,8 @@
 """The squeegee task (issue 19): its [fixture] spec's checks, the beads fixture's measures, and the build.
 
-The e2e tests build with the real simulator, known attachments, seed 0: B+C, ranked first, has a blade narrower
-than the lane of beads and leaves the outer ones where they lay; B+D, ranked third, pushes them all into the
-goal.
+The e2e tests build with the real simulator, known attachments, seed 0: B+C, ranked first or second, has a blade
+narrower than the lane of beads and leaves the outer ones where they lay; D+C, the other of the two, does not
+join (like poles); B+D, ranked third, pushes them all into the goal.
 """
 
 from __future__ import annotations
@@ -137,25 +137,31 @@ def test_beads_count_in_the_goal_and_success_needs_enough_of_them_and_a_joint(sq
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
 def test_the_narrow_blade_leaves_beads_beside_it_and_the_wide_one_pushes_them_in(tmp_path, robot):
-    """Known attachments, seed 0: B+C ranks first (its blade matches the reference's) and misses, leaving the
-    beads beside its blade where they lay; D+C, second, does not join (its blades' like poles); B+D, third,
-    pushes the beads in. Nothing in the scene says which will fail."""
+    """Known attachments, seed 0: B+C (its blade matches the reference's) and D+C (the two blades) rank first,
+    in a near tie whose order the robot's view decides; B+C misses, leaving the beads beside its blade where
+    they lay, and D+C does not join (the blades' like poles push each other away, or the planner finds no
+    grasp of D to bring it); B+D, third, pushes the beads in. Nothing in the scene says which will fail."""
     from toolmacgyver.build import BuildOptions, run_build
     from toolmacgyver.control import Status
 
     spec = load_scenario("squeegee").fixture
     report = run_build("squeegee", BuildOptions(robot=robot, seed=SEED, out_dir=tmp_path))
-    assert [c.parts for c in report.ranking][:3] == [("B", "C"), ("D", "C"), ("B", "D")]
-    tried = [(a.construction, a.success) for a in report.attempts]
-    assert tried[0] == (("B", "C"), False) and tried[-1] == (("B", "D"), True), [
+    ranked = [c.parts for c in report.ranking]
+    assert set(ranked[:2]) == {("B", "C"), ("D", "C")} and ranked[2] == ("B", "D"), ranked[:3]
+    built = {a.construction: a for a in report.attempts}
+    assert list(built) in ([("B", "C"), ("B", "D")], [("D", "C"), ("B", "C"), ("B", "D")]), [
         (a.construction, a.reason) for a in report.attempts
     ]
-    first = report.attempts[0]
-    assert (first.stage, first.status) == ("sweep_beads", Status.MISSED), first.reason
+    assert report.success and built[("B", "D")].success
+    if ("D", "C") in built:  # the top-ranked was built: its magnets did not engage
+        assert built[("D", "C")].stage == "attach" and "engaged" in built[("D", "C")].reason
+    narrow_attempt = built[("B", "C")]
+    assert (narrow_attempt.stage, narrow_attempt.status) == ("sweep_beads", Status.MISSED)
     records = [json.loads(line) for line in (tmp_path / "attempts.jsonl").read_text().splitlines()]
+    by_parts = {tuple(r["construction"]): r for r in records if r["physical"]}
     narrow, wide = (
-        next(s["details"] for s in record["stages"] if s["stage"] == "sweep_beads")
-        for record in (records[0], records[-1])
+        next(s["details"] for s in by_parts[parts]["stages"] if s["stage"] == "sweep_beads")
+        for parts in (("B", "C"), ("B", "D"))
     )
     lane = 2 * spec.lane_size[1]
     # the narrow blade stays on the table and still misses: the beads beside it are not in its way
