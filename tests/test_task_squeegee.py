@@ -14,7 +14,10 @@ import pytest
 
 from toolmacgyver.scenario import Scenario, ScenarioError, load_scenario
 from toolmacgyver.tasks import get_task, task_for_fixture
-from toolmacgyver.tasks.squeegee import BeadsSpec
+
+# Looked up, not imported from toolmacgyver.tasks.squeegee: importing a task's module before the registry has
+# loaded registers it first, ahead of the built-ins, and changes the order every listing of the tasks shows.
+BeadsSpec = get_task("sweep_beads").fixture_spec
 
 #: The seed of the environment tests and of the e2e builds.
 SEED = 0
