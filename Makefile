@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.toolmacgyver-installed
 export OPENBLAS_NUM_THREADS ?= 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-fast lint format bench doctor clean-venv examples-images
+.PHONY: install demo test test-fast test-long lint format bench doctor clean-venv examples-images
 
 $(STAMP): setup.cfg setup.py pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,6 +30,10 @@ test: $(STAMP)
 
 test-fast: PYTEST_ARGS = -m "not slow"
 test-fast: test
+
+# The builds of minutes that `make test` leaves out (pyproject's addopts); the sweeps measure them too.
+test-long: PYTEST_ARGS = -m long
+test-long: test
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

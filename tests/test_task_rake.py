@@ -21,6 +21,8 @@ PuckSpec = get_task("pull").fixture_spec
 #: Clearance [m] the shipped rake leaves between any two parts' footprints, and between each part and the lane
 #: the puck travels (the arm reaches across the lane to the far puck).
 PART_GAP, LANE_GAP = 0.03, 0.08
+#: Attempts beyond the measured count that an unknown-attachments build may take before it is a regression.
+UNKNOWN_SLACK = 2
 #: A start and a goal that are valid together [m], for the spec tests.
 VALID = {"position": (0.24, 0.26), "goal_position": (0.06, 0.26)}
 
@@ -148,3 +150,15 @@ def test_the_board_on_a_small_magnet_lets_go_and_the_low_block_pulls_the_puck_in
     assert max(report.attempts[1].peak_loads.values()) < min(rating["B"], rating["D"])
     (pull,) = [s for s in report.attempts[1].stages if s["stage"] == "pull"]
     assert pull["details"]["in_goal"]
+
+
+@pytest.mark.slow
+@pytest.mark.long
+@pytest.mark.parametrize(("robot", "tries"), [("Panda", 9), ("Sawyer", 10)])
+def test_unknown_attachments_find_the_low_block_after_the_board(tmp_path, robot, tries):
+    """Without the magnets' places the robot tries the offered places of B+C (its magnet, 2.5 cm off its
+    face's centre, is never found) and then B+D's, which pulls the puck in (measured: 9 and 10 attempts)."""
+    report = run_build("rake", BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path))
+    assert report.success, [(a.construction, a.reason) for a in report.attempts]
+    assert report.attempts[-1].construction == ("B", "D")
+    assert len(report.attempts) <= tries + UNKNOWN_SLACK
