@@ -178,7 +178,7 @@ def test_a_new_task_is_one_registration_away_from_a_robosuite_env(registry, tmp_
     import robosuite
 
     path = _pad_scenario(tmp_path)
-    with pytest.raises(ScenarioError, match=r"got .pad.; allowed: .nail."):
+    with pytest.raises(ScenarioError, match=r"got .pad.; allowed: .*'nail'"):
         load_scenario(path)
     register(_pad_task(scenario=str(path)))
     spec = load_scenario(path)

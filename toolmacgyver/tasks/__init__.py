@@ -182,8 +182,9 @@ class _Registry:
                     )
 
     def all(self) -> tuple[ToolTask, ...]:
+        """The registered tasks by name, so that listings do not depend on which module was imported first."""
         self._load()
-        return tuple(self._tasks.values())
+        return tuple(self._tasks[name] for name in sorted(self._tasks))
 
     def get(self, name: str) -> ToolTask:
         self._load()
