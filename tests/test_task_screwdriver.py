@@ -216,7 +216,7 @@ MISS_FRACTION = 0.5
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
 def test_the_thick_bar_rests_on_the_jaws_and_the_flat_strip_turns_the_screw(tmp_path, robot):
-    """Known attachments, seed 0: A+C ranks first, its 20 mm bar cannot enter the 10 mm slot and the screw is
+    """Known attachments, seed 0: A+C ranks first, its 16 mm bar cannot enter the 10 mm slot and the screw is
     not turned far enough (MISSED, with the tip on the jaws); A+D, ranked second, enters and turns it at
     least a quarter turn, its joint well within its rating. Nothing in the scene says which will fail."""
     from toolmacgyver.build import BuildOptions, run_build
@@ -239,3 +239,21 @@ def test_the_thick_bar_rests_on_the_jaws_and_the_flat_strip_turns_the_screw(tmp_
     rating = min(m.strength for part in ("A", "D") for m in spec.part(part).magnets)
     assert turned.peak_loads and max(turned.peak_loads.values()) * LOAD_MARGIN <= rating
     assert not any(e["kind"] == "broke" for e in turned.events if e["source"] == "magnet")
+
+
+#: Attempts beyond the measured count that an unknown-attachments build may take before it is a regression.
+UNKNOWN_SLACK = 2
+
+
+@pytest.mark.slow
+@pytest.mark.long
+def test_unknown_attachments_find_the_strip_after_the_bar_and_the_block(tmp_path):
+    """Sawyer, seed 0, without the magnets' places: the places of A+C (whose bar misses when it engages) and
+    of B+A (B has no magnet) are tried before A+D's, which turns the screw (measured: 17 attempts)."""
+    from toolmacgyver.build import BuildOptions, run_build
+
+    options = BuildOptions(robot="Sawyer", attachments="unknown", seed=0, out_dir=tmp_path)
+    report = run_build("screwdriver", options)
+    assert report.success, [(a.construction, a.reason) for a in report.attempts]
+    assert report.attempts[-1].construction == ("A", "D")
+    assert len(report.attempts) <= 17 + UNKNOWN_SLACK

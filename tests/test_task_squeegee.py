@@ -172,3 +172,22 @@ def test_the_narrow_blade_leaves_beads_beside_it_and_the_wide_one_pushes_them_in
     assert narrow["blade_rise"] < spec.bead_radius
     assert wide["beads_in_goal"] >= spec.success_beads and wide["blade_width"] > lane
     assert not any(e["kind"] == "broke" for a in report.attempts for e in a.events if e["source"] == "magnet")
+
+
+#: Attempts beyond the measured count that an unknown-attachments build may take before it is a regression.
+UNKNOWN_SLACK = 2
+
+
+@pytest.mark.slow
+@pytest.mark.long
+def test_unknown_attachments_find_the_wide_blade_after_the_narrow_one(tmp_path):
+    """Panda, seed 0, without the magnets' places: B+C's places are tried first (once engaged, its narrow blade
+    leaves the outer beads), then D+C's (like poles) and B+D's, until the wide blade sweeps the beads in
+    (measured: 18 attempts)."""
+    from toolmacgyver.build import BuildOptions, run_build
+
+    options = BuildOptions(robot="Panda", attachments="unknown", seed=0, out_dir=tmp_path)
+    report = run_build("squeegee", options)
+    assert report.success, [(a.construction, a.reason) for a in report.attempts]
+    assert report.attempts[-1].construction == ("B", "D")
+    assert len(report.attempts) <= 18 + UNKNOWN_SLACK
