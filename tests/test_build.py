@@ -388,8 +388,11 @@ def test_the_spoon_reproduces_the_paper(tmp_path, robot):
 
 @pytest.mark.slow
 # The spoon with unknown attachments takes 31 attempts at seed 0 (224 s, a quarter of `make test`): it is measured
-# by `python benchmarks/build.py --scenarios spoon --attachments unknown` and the sweep, not here.
-@pytest.mark.parametrize(("scenario", "robot"), [("spatula", "Panda"), ("hammer", "Sawyer")])
+# by `python benchmarks/build.py --scenarios spoon --attachments unknown` and the sweep, not here. The hammer's
+# (96 s) is run by `make test-long`, so that `make test` stays under 15 minutes with the three newer tasks.
+@pytest.mark.parametrize(
+    ("scenario", "robot"), [("spatula", "Panda"), pytest.param("hammer", "Sawyer", marks=pytest.mark.long)]
+)
 def test_unknown_attachments_find_a_working_tool_within_four_constructions(tmp_path, scenario, robot):
     """Paper, section V.B / VI: without the magnets' places the robot tries the candidate points P of each
     construction in turn; a working tool turns up within the first 4 constructions."""

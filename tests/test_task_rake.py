@@ -143,7 +143,8 @@ def test_the_board_on_a_small_magnet_lets_go_and_the_low_block_pulls_the_puck_in
         (a.construction, a.reason) for a in report.attempts
     ]
     rating = {p: min(m.strength for m in spec.part(p).magnets) for p in "BCD"}
-    (broke,) = [e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke"]
+    # the first to let go (the magnets, still touching, may snap back and let go again as the board drags)
+    broke = next(e for e in report.attempts[0].events if e["source"] == "magnet" and e["kind"] == "broke")
     assert broke["load"] >= min(rating["B"], rating["C"])
     held = report.attempts[1].events
     assert not any(e["kind"] == "broke" for e in held if e["source"] == "magnet")

@@ -152,9 +152,11 @@ def test_the_narrow_blade_leaves_beads_beside_it_and_the_wide_one_pushes_them_in
     ranked = [c.parts for c in report.ranking]
     assert set(ranked[:2]) == {("B", "C"), ("D", "C")} and ranked[2] == ("B", "D"), ranked[:3]
     built = {a.construction: a for a in report.attempts}
-    assert list(built) in ([("B", "C"), ("B", "D")], [("D", "C"), ("B", "C"), ("B", "D")]), [
+    *before, last = built  # B+C (and D+C, unless the planner rules it out) in rank order, then B+D
+    assert last == ("B", "D") and ("B", "C") in before and set(before) <= {("B", "C"), ("D", "C")}, [
         (a.construction, a.reason) for a in report.attempts
     ]
+    assert before == [parts for parts in ranked if parts in before]
     assert report.success and built[("B", "D")].success
     if ("D", "C") in built:  # the top-ranked was built: its magnets did not engage
         assert built[("D", "C")].stage == "attach" and "engaged" in built[("D", "C")].reason
