@@ -191,3 +191,13 @@ def test_doctor_reports_an_unknown_backend_as_a_check_and_the_osmesa_fix_is_egl(
 
     rendering = json.loads(done.stdout)["checks"][1]
     assert rendering["status"] == "fail" and "is not a MuJoCo backend" in rendering["detail"]
+
+
+def test_the_scenarios_offered_by_build_and_sweep_are_those_in_tasks(tmp_path, monkeypatch):
+    from toolmacgyver.commands._args import scenario_choices
+    from toolmacgyver.scenario import scenario_names
+
+    offered = scenario_choices()
+    assert all(name in offered for name in scenario_names()) and "rake" in offered
+    monkeypatch.setenv("TOOLMACGYVER_TASKS", str(tmp_path))  # a folder with no specs: only a path will do
+    assert scenario_choices() == "a path to a scenario .toml"

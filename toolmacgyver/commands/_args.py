@@ -19,7 +19,8 @@ def scenario_choices() -> str:
     """The shipped scenarios in words, for help texts and errors: ``"hammer, rake, ..., or a .toml path"``."""
     from ..scenario.load import scenario_names
 
-    return ", ".join(scenario_names()) + ", or a path to a scenario .toml"
+    names = scenario_names()
+    return f"{', '.join(names)}, or a path to a scenario .toml" if names else "a path to a scenario .toml"
 
 
 def seed(text: str) -> int:
