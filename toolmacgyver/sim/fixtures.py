@@ -37,6 +37,27 @@ def add_solid(body, name, visual_name, kind, size, colour, *, pos=(0, 0, 0), qua
     body.append(new_geom(name=visual_name, group=1, contype="0", conaffinity="0", **shape))
 
 
+#: A painted region stands this thick [m] on the table top (visual only).
+PAINT = 0.0005
+
+
+def add_goal_region(worldbody, centre_xy, half_size, table_z: float) -> None:
+    """Paint the goal region of a task on the table: a flat green box of half extents ``half_size`` (2,) [m]
+    around ``centre_xy`` (2,) [m, world] on the table top at height ``table_z`` [m]; visual only (no contact)."""
+    goal = add_body(worldbody, "fixture_goal", (*centre_xy, table_z + PAINT))
+    goal.append(
+        new_geom(
+            name="fixture_goal_v",
+            type="box",
+            size=(*half_size, PAINT),
+            group=1,
+            contype="0",
+            conaffinity="0",
+            rgba=(0.3, 0.8, 0.35, 0.6),
+        )
+    )
+
+
 def add_body(parent, name, pos):
     body = new_body(name=name, pos=array_to_string(pos))
     parent.append(body)

@@ -5,10 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ...sim.fixtures import Fixture, add_body, add_solid, array_to_string, new_element, new_geom
-
-#: The goal is painted this thick [m] on the table top (visual only).
-PAINT = 0.0005
+from ...sim.fixtures import Fixture, add_body, add_goal_region, add_solid, array_to_string, new_element
 
 
 class PuckFixture(Fixture):
@@ -37,18 +34,7 @@ class PuckFixture(Fixture):
             mass=f"{s.mass:.4g}",
             friction=array_to_string(s.friction),
         )
-        goal = add_body(worldbody, "fixture_goal", (*self._goal, table_top[2] + PAINT))
-        goal.append(
-            new_geom(
-                name="fixture_goal_v",
-                type="box",
-                size=(*s.goal_size, PAINT),
-                group=1,
-                contype="0",
-                conaffinity="0",
-                rgba=(0.3, 0.8, 0.35, 0.6),
-            )
-        )
+        add_goal_region(worldbody, self._goal, s.goal_size, table_top[2])
 
     def bind(self, model, part_bodies, gripper_geoms):
         super().bind(model, part_bodies, gripper_geoms)

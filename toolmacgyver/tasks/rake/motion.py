@@ -5,8 +5,9 @@ The handle is held level, or sloping gently down to the head (one of :data:`HAND
 head's longest axis across the pull, so the head's face that meets the puck stands upright. (Every face of a
 box head is parallel or square to the handle, so a handle sloping down by ``s`` turns a face square to it up
 by ``s``, and a face along it down by ``90 - s``: a face that leans over the puck wedges it onto the table,
-and the force to pull it grows as ``mu m g / (1 - mu tan(90 - s))``, measured 3-5 times the puck's sliding
-friction at s = 60 deg.) The motion knows the tool only through its geometry.
+and the force to pull it grows as ``mu m g / (1 - mu tan(90 - s))``; at s = 60 deg the horizontal contact
+force on the puck peaked at 2-7 times its sliding friction, 0.15-0.34 kg pucks, and the puck stuck and
+slipped.) The motion knows the tool only through its geometry.
 """
 
 from __future__ import annotations

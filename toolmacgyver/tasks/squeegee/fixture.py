@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ...sim.fixtures import Fixture, add_body, add_solid, new_element, new_geom
+from ...sim.fixtures import Fixture, add_body, add_goal_region, add_solid, new_element
 
 #: Bead friction (sliding, torsional, rolling; condim 6): rolling friction stops a swept bead soon after the
 #: blade does, instead of letting it roll on. MuJoCo takes the larger of two geoms' frictions, so against a
@@ -13,8 +13,6 @@ from ...sim.fixtures import Fixture, add_body, add_solid, new_element, new_geom
 BEAD_FRICTION = "0.3 0.005 0.001"
 #: Each bead starts within this [m] of its place in the rows (drawn at every reset).
 JITTER = 0.003
-#: The goal is painted this thick [m] on the table top (visual only).
-PAINT = 0.0005
 
 
 class BeadsFixture(Fixture):
@@ -43,18 +41,7 @@ class BeadsFixture(Fixture):
                 friction=BEAD_FRICTION,
                 condim="6",
             )
-        goal = add_body(worldbody, "fixture_goal", (*self._goal, table_top[2] + PAINT))
-        goal.append(
-            new_geom(
-                name="fixture_goal_v",
-                type="box",
-                size=(*s.goal_size, PAINT),
-                group=1,
-                contype="0",
-                conaffinity="0",
-                rgba=(0.3, 0.8, 0.35, 0.6),
-            )
-        )
+        add_goal_region(worldbody, self._goal, s.goal_size, table_top[2])
 
     def _layout(self, table_top: np.ndarray) -> np.ndarray:
         """The beads' start centres (n, 3): ``rows`` evenly spaced rows along the lane's x, beads evenly across
