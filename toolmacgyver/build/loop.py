@@ -41,6 +41,7 @@ def run_build(
     on_planning: Callable[[Attempt], None] | None = None,
     on_stage: StageHook | None = None,
     on_fit: Callable[[int, int, str], None] | None = None,
+    on_prediction: Callable[[list], None] | None = None,
     env=None,
 ) -> BuildReport:
     """Perceive, rank, then build and test constructions in rank order until one succeeds.
@@ -65,6 +66,9 @@ def run_build(
         test's name per attempt, with its wall time [s] and ``"ok"`` or the reason it failed.
     on_fit : callable, optional
         Called as ``on_fit(done, total, what)`` as each superquadric is fitted (:func:`toolmacgyver.planner.rank`).
+    on_prediction : callable, optional
+        With ``options.predict``: called once with ``[(rank index, construction, Prediction)]`` before the
+        first attempt.
     env : ToolConstructionEnv, optional
         An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
 
@@ -81,7 +85,9 @@ def run_build(
 
     check_reach(spec, options.robot)  # a part beyond the arm: say so before minutes of setup
     _check_robot_supported(spec, options.robot)
-    hooks = _Hooks(on_ranking, on_attempt, on_perception, on_attempt_start, on_planning, on_stage, on_fit)
+    hooks = _Hooks(
+        on_ranking, on_attempt, on_perception, on_attempt_start, on_planning, on_stage, on_fit, on_prediction
+    )
     run = _Run(spec, options, hooks)
     owns_env = env is None
     env = env if env is not None else make_build_env(spec, options)
@@ -106,6 +112,7 @@ class _Hooks:
     on_planning: Callable[[Attempt], None] | None = None
     on_stage: StageHook | None = None
     on_fit: Callable[[int, int, str], None] | None = None
+    on_prediction: Callable[[list], None] | None = None
 
 
 class _Run:
@@ -122,6 +129,8 @@ class _Run:
         self.planning: list[Attempt] = []
         #: Unknown attachments: part -> [(point, axis)] of the magnets found (engaged or repelled) so far.
         self.found: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        #: With ``options.predict``: rank index -> the construction's Prediction, before anything is built.
+        self.predictions: dict[int, Any] = {}
 
     def lap(self, stage: str, *, parts: tuple[tuple[str, float], ...] = ()) -> None:
         """Time ``stage`` since the last lap, and report it (but the whole loop's) as its ``parts``, each
@@ -156,6 +165,7 @@ class _Run:
             self.timings,
             self.planning,
             interrupted,
+            self.prediction_rows(),
         )
         write_summary(done)
         return done
@@ -190,10 +200,51 @@ class _Run:
     def order(self, env) -> list:
         """``(rank index, construction)`` in the order to try them: the ranking's; with known attachments,
         configurations of one construction that tie are tried the least turn of the handle first
-        (:func:`~toolmacgyver.build.places.break_ties`)."""
+        (:func:`~toolmacgyver.build.places.break_ties`). With ``options.predict``, those predicted to work come
+        first, then those nothing is predicted of, then those predicted to fail, each in that order."""
         if self.options.attachments != "known":
             return list(enumerate(self.ranking))
-        return break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
+        ordered = break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
+        if not self.options.predict:
+            return ordered
+        self.predict(env, [(i, c) for i, c in ordered if math.isfinite(c.e_const)])
+        first = {True: 0, None: 1, False: 2}
+        return sorted(ordered, key=lambda item: first[self._predicted(item[0])])
+
+    def predict(self, env, constructions) -> None:
+        """Predict every one of ``constructions`` ((rank index, construction)) from what was perceived and
+        the told magnets (:func:`toolmacgyver.predict.predict`), before any attempt moves the parts."""
+        from ..predict import predict
+        from ..tasks import get_task
+        from .scene import known_attachments
+
+        task, told = get_task(self.spec.task), known_attachments(env)
+        for index, construction in constructions:
+            self.predictions[index] = predict(
+                task, self.spec.fixture, construction, self.seen.clouds, told, density=self.options.density
+            )
+        self.lap("predict")
+        if self.hooks.on_prediction is not None:
+            self.hooks.on_prediction([(i, c, self.predictions[i]) for i, c in constructions])
+
+    def prediction_rows(self) -> list[dict[str, Any]]:
+        """The predictions as records: ``rank`` (1-based), ``parts``, ``magnets`` and the prediction."""
+        rows = []
+        for index, prediction in self.predictions.items():
+            construction = self.ranking[index]
+            rows.append(
+                {
+                    "rank": index + 1,
+                    "parts": list(construction.parts),
+                    "magnets": [list(j.attachments) for j in construction.plans[0].joints],
+                    **prediction.to_dict(),
+                }
+            )
+        return rows
+
+    def _predicted(self, rank_index: int):
+        prediction = self.predictions.get(rank_index)
+        return None if prediction is None else prediction.works
 
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,
@@ -207,7 +258,9 @@ class _Run:
                 break
             candidate = Candidate(construction, rank_index, plan_index, place)
             grasp, refusal = plan_attempt(env, candidate, seed=seed, index=len(self.attempts))
+            predicted = self.predictions.get(rank_index)
             if refusal is not None:
+                refusal.prediction = None if predicted is None else predicted.to_dict()
                 self.planning.append(refusal)
                 self.log.append(refusal)
                 if hooks.on_planning is not None:
@@ -226,6 +279,7 @@ class _Run:
                 grasp=grasp,
                 on_stage=hooks.on_stage,
             )
+            attempt.prediction = None if predicted is None else predicted.to_dict()
             self.log.append(attempt)
             self.attempts.append(attempt)
             if hooks.on_attempt is not None:

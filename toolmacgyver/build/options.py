@@ -38,6 +38,11 @@ class BuildOptions:
         Attempts before giving up; the scenario's ``[build] max_attempts`` when None.
     out_dir : Path
         Where ``attempts.jsonl`` and ``summary.json`` go.
+    predict : bool
+        Predict each construction's outcome before building (:mod:`toolmacgyver.predict`) and try those
+        predicted to work first (known attachments; with unknown ones nothing is predicted yet).
+    density : float
+        [kg/m^3] the parts' density the prediction assumes (the camera does not see mass).
     """
 
     robot: str = "Panda"
@@ -45,6 +50,8 @@ class BuildOptions:
     seed: int = 0
     max_attempts: int | None = None
     out_dir: Path = Path("logs/build")
+    predict: bool = False
+    density: float = 600.0  # toolmacgyver.predict.DEFAULT_DENSITY (not imported here: it loads MuJoCo)
 
     def __post_init__(self) -> None:
         from ..control.controller import available_robots
@@ -60,6 +67,12 @@ class BuildOptions:
             not isinstance(self.max_attempts, int) or self.max_attempts < 1
         ):
             raise InputError(f"max_attempts must be a positive integer, got {self.max_attempts!r}")
+        if (
+            isinstance(self.density, bool)
+            or not isinstance(self.density, int | float)
+            or not 0 < self.density < float("inf")
+        ):
+            raise InputError(f"density must be a positive number [kg/m^3], got {self.density!r}")
 
     def attempt_budget(self, scenario_max_attempts: int) -> int:
         """Physical attempts allowed: ``max_attempts``, else the scenario's, times

@@ -42,6 +42,9 @@ class Attempt:
     peak_loads: dict[str, float] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     physical: bool = True
+    prediction: dict[str, Any] | None = None
+    """With ``--predict``: what the imagined test said of this construction before it was built
+    (:meth:`toolmacgyver.predict.Prediction.to_dict`), beside what happened."""
 
     @classmethod
     def of(cls, construction, rank: int, plan: int, index: int, **fields) -> Attempt:
@@ -82,6 +85,8 @@ class BuildReport:
     planning: list[Attempt] = field(default_factory=list)
     interrupted: bool = False
     """The run was stopped (Ctrl-C, SIGTERM) before it ended; the report holds what had finished."""
+    predictions: list[dict[str, Any]] = field(default_factory=list)
+    """With ``--predict``: each construction predicted, in the order tried (rank, parts, prediction)."""
 
     @property
     def success(self) -> bool:
@@ -110,6 +115,7 @@ class BuildReport:
                         "stage": a.stage,
                         "reason": a.reason,
                         "seconds": a.seconds,
+                        "prediction": a.prediction,
                     }
                     for a in self.attempts
                 ],
@@ -132,6 +138,7 @@ class BuildReport:
                 "summary": str(self.summary_path),
                 "seconds": self.seconds,
                 "interrupted": self.interrupted,
+                "predictions": self.predictions,
             }
         )
 

@@ -46,6 +46,19 @@ def register(subparsers) -> None:
         default=None,
         help="output folder (default: logs/<scenario>-<robot>-<attachments>-<time>)",
     )
+    parser.add_argument(
+        "--predict",
+        action="store_true",
+        help="predict each construction in an imagined test before building, and try those predicted to "
+        "work first (known attachments)",
+    )
+    parser.add_argument(
+        "--density",
+        type=float,
+        default=600.0,
+        metavar="KG_M3",
+        help="the parts' density the prediction assumes [kg/m^3] (default 600, softwood)",
+    )
     parser.add_argument("--json", action="store_true", help="print a JSON summary instead of tables")
     parser.add_argument(
         "--record",
@@ -85,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
     require_rendering()
     from .._progress import FitBar, progress_bar, say
     from ..build import BuildOptions, run_build
+    from ..build.report import format_predictions
     from ..planner.report import format_ranking
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -97,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_attempts=args.max_attempts,
         out_dir=out,
+        predict=args.predict,
+        density=args.density,
     )
     quiet = args.json
     # Lines go to stdout (stderr with --json) above two bars on stderr, drawn on a terminal only: the
@@ -113,6 +129,11 @@ def run(args: argparse.Namespace) -> int:
             say(format_ranking(ranking, limit=10))
         budget = options.attempt_budget(spec.build.max_attempts)
         attempts_bar.append(progress_bar(budget, "attempts", unit="attempt"))
+
+    def show_predictions(rows) -> None:
+        if not quiet:
+            say("predicted (the order tried: predicted to work first, then the ranking's order):")
+            say(format_predictions(rows))
 
     def show_attempt(attempt) -> None:
         if not quiet:
@@ -165,6 +186,7 @@ def run(args: argparse.Namespace) -> int:
                 on_planning=show_planning,
                 on_stage=show_stage,
                 on_fit=fit_bar,
+                on_prediction=show_predictions,
             )
         finally:
             fit_bar.close()

@@ -60,6 +60,11 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--record", action="store_true", help="write a rerun recording of every build")
     parser.add_argument(
+        "--predict",
+        action="store_true",
+        help="build with the prediction (see `toolmacgyver build --predict`); rows say known+predict",
+    )
+    parser.add_argument(
         "--out", type=Path, default=None, help="sweep folder (default: logs/sweep-<time>); reuse it to resume"
     )
     parser.add_argument("--json", action="store_true", help="print the summary as JSON instead of a table")
@@ -99,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         parse_seeds(args.seeds),
         max_attempts=args.max_attempts,
         record=args.record,
+        predict=args.predict,
     )
     if args.ray is not None:
         from ..sweep.ray_backend import import_ray

@@ -23,8 +23,8 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-#: Radius of a magnet disc [m]: the lever arm that turns a bending moment into a pull-off force.
-MAGNET_RADIUS = 0.01
+from ..physics import MAGNET_RADIUS, glue_weld, pull_off_load  # noqa: F401 (MAGNET_RADIUS: re-exported)
+
 #: Like poles closer than this multiple of the capture distance push each other apart.
 REPULSION_RANGE_FACTOR = 3.0
 #: Solver reference (time constant [s], damping ratio) of an engaged weld once the magnets are seated ...
@@ -133,9 +133,7 @@ class MagnetSystem:
                 continue
             rows = np.flatnonzero(is_equality & (efc_id == eq))
             if rows.size >= 6:
-                force = data.efc_force[rows[:3]]
-                torque = data.efc_force[rows[3:6]]
-                loads[k] = np.linalg.norm(force) + np.linalg.norm(torque) / MAGNET_RADIUS
+                loads[k] = pull_off_load(data.efc_force[rows[:3]], data.efc_force[rows[3:6]])
         return loads
 
     def connected_parts(self) -> list[tuple[str, str]]:
@@ -257,27 +255,6 @@ class MagnetSystem:
         eq = self._eq[k]
         glue_weld(model, data, eq, self._body_a[k], self._body_b[k], anchor_b=model.eq_data[eq, 0:3].copy())
         model.eq_solref[eq] = WELD_SOLREF
-
-
-def glue_weld(
-    model: mujoco.MjModel, data: mujoco.MjData, eq: int, body_a: int, body_b: int, *, anchor_b=(0.0, 0.0, 0.0)
-) -> None:
-    """Set body weld ``eq`` to hold ``body_b`` where it is now relative to ``body_a`` (it stays as it is).
-
-    ``anchor_b`` (3,) [m] is the weld's anchor in body b's frame (``eq_data[0:3]``); the matching point in
-    body a's frame (``eq_data[3:6]``) and b's orientation relative to a (``eq_data[6:10]``) come from the
-    current poses. The weld's activation and solver parameters are left to the caller.
-    """
-    qa_inv, anchor_a, relative = np.zeros(4), np.zeros(3), np.zeros(4)
-    anchor_b = np.asarray(anchor_b, dtype=float)
-    mujoco.mju_negQuat(qa_inv, data.xquat[body_a])
-    anchor_world = data.xpos[body_b] + data.xmat[body_b].reshape(3, 3) @ anchor_b
-    mujoco.mju_rotVecQuat(anchor_a, anchor_world - data.xpos[body_a], qa_inv)
-    mujoco.mju_mulQuat(relative, qa_inv, data.xquat[body_b])
-    model.eq_data[eq, 0:3] = anchor_b
-    model.eq_data[eq, 3:6] = anchor_a
-    model.eq_data[eq, 6:10] = relative
-    model.eq_data[eq, 10] = 1.0  # torquescale
 
 
 def _rotation_between(u: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:

@@ -41,6 +41,8 @@ class SweepCase:
         The build's attempt budget; the scenario's default when None.
     record : bool
         Write a rerun recording of the build (not part of the case's identity).
+    predict : bool
+        Build with the prediction (:attr:`toolmacgyver.build.BuildOptions.predict`); part of the identity.
     """
 
     scenario: str
@@ -49,6 +51,7 @@ class SweepCase:
     seed: int
     max_attempts: int | None = None
     record: bool = False
+    predict: bool = False
 
     def __post_init__(self) -> None:
         robots = _robots()
@@ -69,12 +72,13 @@ class SweepCase:
     def key(self) -> str:
         """The case's identity in ``runs.jsonl``: a finished run with this key is not run again."""
         budget = "" if self.max_attempts is None else f"/max{self.max_attempts}"
-        return f"{self.scenario}/{self.robot}/{self.attachments}/seed{self.seed}{budget}"
+        predicted = "+predict" if self.predict else ""
+        return f"{self.scenario}/{self.robot}/{self.attachments}{predicted}/seed{self.seed}{budget}"
 
     @property
     def group(self) -> tuple[str, str, str]:
         """The summary row this case counts in."""
-        return (self.scenario, self.robot, self.attachments)
+        return (self.scenario, self.robot, self.attachments + ("+predict" if self.predict else ""))
 
     @property
     def folder_name(self) -> str:
@@ -148,12 +152,21 @@ def expand(
     *,
     max_attempts: int | None = None,
     record: bool = False,
+    predict: bool = False,
 ) -> list[SweepCase]:
     """Every (scenario, robot, attachments, seed), grouped so that each summary row's runs are adjacent."""
     if not scenarios:
         raise InputError("a sweep needs at least one scenario (a shipped scenario name or a .toml path)")
     return [
-        SweepCase(scenario=s, robot=r, attachments=a, seed=seed, max_attempts=max_attempts, record=record)
+        SweepCase(
+            scenario=s,
+            robot=r,
+            attachments=a,
+            seed=seed,
+            max_attempts=max_attempts,
+            record=record,
+            predict=predict,
+        )
         for s in scenarios
         for a in attachments
         for r in robots

@@ -57,6 +57,7 @@ def run_case(case: SweepCase, out_dir: Path, *, timeout: float | None = None) ->
                 seed=case.seed,
                 max_attempts=case.max_attempts,
                 out_dir=folder,
+                predict=case.predict,
             )
             if case.record:
                 from ..viz import Recorder

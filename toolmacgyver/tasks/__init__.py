@@ -95,6 +95,10 @@ class ToolTask:
     unsupported_robots : tuple of (str, str)
         Robots (robosuite names) with a controller config whose builds of this task are known not to work, each
         with what was measured; :func:`toolmacgyver.build.run_build` refuses them before any setup.
+    predict : str or callable, optional
+        The imagined test, ``predict(tool, fixture_spec) -> Prediction`` on an
+        :class:`toolmacgyver.predict.ImaginedTool`, or its ``"module:function"`` (see
+        :mod:`toolmacgyver.predict`); None: this task's tools are not predicted.
     """
 
     name: str
@@ -107,6 +111,7 @@ class ToolTask:
     summary: str = ""
     needs_engaged_joint: bool = False
     unsupported_robots: tuple[tuple[str, str], ...] = ()
+    predict: str | Callable | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         import re
@@ -134,6 +139,10 @@ class ToolTask:
     def run_test(self, env, handle_part: str, *, arm=None):
         """Run the test motion with the built tool in the hand: a ``MotionResult``."""
         return _resolve(self.test, f"task {self.name!r}: test")(env, handle_part, arm=arm)
+
+    def load_predict(self) -> Callable:
+        """The imagined test (see ``predict``), imported on first use."""
+        return _resolve(self.predict, f"task {self.name!r}: predict")
 
 
 class _Registry:

@@ -79,6 +79,7 @@ TASK = register(
         test=f"{__name__}.motion:strike",
         env_name="ToolConstructionHammer",
         scenario="hammer",
+        predict=f"{__name__}.predict:predict_strike",
         summary="Build a hammer from four wooden blocks; test it by driving a nail (``tasks/hammer.toml``).",
         needs_engaged_joint=True,
     )

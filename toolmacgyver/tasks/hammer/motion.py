@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import rotations
 from ...control._tool import intact
 from ...control.grasping import part_world_mesh
 from ...control.motions import (
@@ -25,19 +24,12 @@ from ...control.pose import Pose
 from ...control.primitives import tool_parts
 from ...control.tool_test import HeldTool, Plan, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
+from .geometry import STRIKE_DEPTH, STRIKE_HEIGHT, STRIKE_HOLD, STRIKE_SPEED, strike_face, tool_rotation
 
-#: Head material counts as beside the handle when it reaches this far [m] behind the joint.
-BRACE_DEPTH = 0.005
-#: The strike face starts this high [m] above the nail head and is driven to STRIKE_DEPTH below it.
-STRIKE_HEIGHT = 0.10
-STRIKE_DEPTH = 0.06
-#: Commanded speed of the blow [m/s] and the joint-speed bound of the controller meanwhile [rad/s].
-STRIKE_SPEED = 0.3
+#: The joint-speed bound of the controller during the blow [rad/s] (its speed: :data:`.geometry.STRIKE_SPEED`).
 STRIKE_JOINT_SPEED = 8.0
 #: Speed [m/s] of the lift back to the ready pose between blows.
 MOVE_SPEED_UP = 0.3
-#: After the blow the hammer rests on the nail for this long [s] before it is lifted off.
-STRIKE_HOLD = 0.25
 #: After the press, the command eases back to the hand over this long [s] (see :func:`_ease_off`).
 EASE_OFF_TIME = 0.3
 #: The swing's joint path is traced with the IK in steps of SWING_TRACE_STEP [m] along the line from above the
@@ -53,40 +45,12 @@ STRIKE_HEADINGS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0
 
 
 def _strike_face(env: ToolEnv, handle_part: str, grip: np.ndarray):
-    """The striking face of the head: its outward normal (3,) and centre (3,) in the world, and the handle's
-    direction (3,) from the grip to the head.
-
-    The two ends of the head's long axis across the handle are the candidate faces. A blow on a face pushes
-    the head back across the handle; the face chosen is the one for which that push drives the head's
-    material beside the handle (behind the joint, a lip) against the handle, so the head's shape braces the
-    joint (:func:`_brace`). When neither does (a plain block), the end already facing down is used.
-
-    The blow is aimed at the face's point on the line through the centroid of the head's mesh vertices. For
-    a plain block that is the middle of the face; for an L-shaped head such as the hammer scene's D, whose
-    lip beside the handle carries half its corners, it lies near the joint, so the blow has a short lever on
-    the magnets. Measured in the hammer scene (build resets, seeds 0-2, Panda): the lip itself is not
-    touching the handle at the peak load; the shorter lever is what keeps D's joint at 5.6-6.4 N where C's
-    (struck mid-face, 2 cm from the joint) reaches 10-14 N against a 10 N rating.
-    """
-    tool = tool_parts(env, handle_part)
-    heads = [p for p in tool if p != handle_part]
+    """The striking face of the held hammer (:func:`.geometry.strike_face` on the parts' meshes): its outward
+    normal (3,) and the point (3,) aimed at in the world, and the handle's direction (3,) from the grip."""
+    heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
     points = np.vstack([part_world_mesh(env, p).vertices for p in heads])
-    centroid = points.mean(axis=0)
     handle_points = np.asarray(part_world_mesh(env, handle_part).vertices)
-    handle = np.linalg.eigh(np.cov((handle_points - handle_points.mean(axis=0)).T))[1][:, 2]
-    if (centroid - grip) @ handle < 0:  # the handle's axis, pointing from the grip to the head
-        handle = -handle
-    across = points - centroid
-    across -= np.outer(across @ handle, handle)  # the head's extent across the handle
-    axis = np.linalg.eigh(np.cov(across.T))[1][:, 2]
-    joint = _joint_point(env, handle_part, heads, points)
-    candidates = []
-    for normal in (axis, -axis):
-        face = centroid + float(((points - centroid) @ normal).max()) * normal
-        candidates.append((_brace(points, joint, handle, normal), -normal[2], normal, face))
-    candidates.sort(key=lambda c: (-round(c[0], 6), -c[1]))
-    _, _, normal, face = candidates[0]
-    return normal, face, handle
+    return strike_face(points, handle_points, grip, _joint_point(env, handle_part, heads, points))
 
 
 def _joint_point(env: ToolEnv, handle_part: str, heads: list[str], points: np.ndarray) -> np.ndarray:
@@ -103,25 +67,6 @@ def _joint_point(env: ToolEnv, handle_part: str, heads: list[str], points: np.nd
     handle_points = np.asarray(part_world_mesh(env, handle_part).vertices)
     distances = np.linalg.norm(points[:, None, :] - handle_points[None, :, :], axis=2)
     return points[np.unravel_index(np.argmin(distances), distances.shape)[0]]
-
-
-def _brace(points: np.ndarray, joint: np.ndarray, handle: np.ndarray, normal: np.ndarray) -> float:
-    """How much of the head's material beside the handle (behind the joint) a blow on the face with outward
-    ``normal`` drives against the handle: the blow pushes the head along ``-normal``, so material on the
-    ``normal`` side of the handle's axis bears on the handle, and the joint is braced. [m^2]; 0 when no
-    material reaches behind the joint (a plain block)."""
-    offsets = points - joint
-    behind = offsets[offsets @ handle < -BRACE_DEPTH]
-    radial = behind - np.outer(behind @ handle, handle)
-    return float(np.clip(radial @ normal, 0.0, None).sum() * BRACE_DEPTH)
-
-
-def _tool_rotation(normal: np.ndarray, handle: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """The rotation taking the face normal to straight down and the handle direction to ``heading``."""
-    handle = handle - (handle @ normal) * normal
-    source = np.column_stack([normal, handle / np.linalg.norm(handle)])
-    target = np.column_stack([[0.0, 0.0, -1.0], heading])
-    return rotations.align_vectors(target.T, source.T, weights=[10.0, 1.0])
 
 
 class Strike(ToolTest):
@@ -148,7 +93,7 @@ class Strike(ToolTest):
         }
 
     def plan(self, env: ToolEnv, tool: HeldTool, heading: np.ndarray, context: dict, option=None):
-        rotation = _tool_rotation(context["normal_part"], context["handle_axis_part"], heading)
+        rotation = tool_rotation(context["normal_part"], context["handle_axis_part"], heading)
         poses = []
         for height in (STRIKE_HEIGHT + 0.05, STRIKE_HEIGHT, -STRIKE_DEPTH):
             origin = context["target"] + np.array([0.0, 0.0, height]) - rotation @ context["face_part"]

@@ -66,6 +66,7 @@ TASK = register(
         test=f"{__name__}.motion:slide_and_lift",
         env_name="ToolConstructionSpatula",
         scenario="spatula",
+        predict=f"{__name__}.predict:predict_lift",
         summary=(
             "Build a spatula from three handles and a flat piece; test it by lifting lettuce (``tasks/spatula.toml``)."
         ),

@@ -84,6 +84,7 @@ TASK = register(
         test=f"{__name__}.motion:scoop",
         env_name="ToolConstructionSpoon",
         scenario="spoon",
+        predict=f"{__name__}.predict:predict_scoop",
         summary="Build a spoon from two handles and two scoops; test it by scooping beans (``tasks/spoon.toml``).",
     )
 )

@@ -1,0 +1,52 @@
+"""Plain-text table of a build's predictions, for the CLI (returns strings; prints nothing)."""
+
+from __future__ import annotations
+
+import math
+
+
+def _margin(margin: dict) -> str:
+    """The prediction's figures in a few words: ``load/rating``, beans, nail depth."""
+    words = []
+    if "ratio" in margin:
+        words.append(f"{margin['load']:.1f}/{margin['rating']:g} N ({margin['ratio']:.2f})")
+    elif "load" in margin:
+        words.append(f"{margin['load']:.1f} N")
+    if "beans" in margin:
+        words.append(f"{margin['beans']} beans")
+    if "nail_depth" in margin:
+        words.append(f"nail {margin['nail_depth'] * 1e3:.0f} mm")
+    if margin.get("like_poles"):
+        words.append("like poles")
+    return ", ".join(words) or "-"
+
+
+def format_predictions(rows) -> str:
+    """``rows`` ((rank index, construction, Prediction), in the order they will be tried) as an aligned
+    table: the order, the paper's rank, parts and magnets, e_const, the prediction, its margin and why."""
+    header = ("try", "rank", "parts", "magnets", "e_const", "predicted", "margin", "why")
+    table = [header]
+    first = {True: 0, None: 1, False: 2}
+    ordered = sorted(rows, key=lambda row: first[row[2].works])  # stable: the ranking's order within
+    for k, (index, construction, prediction) in enumerate(ordered, start=1):
+        magnets = " ".join(
+            "/".join("-" if a is None else str(a) for a in joint.attachments)
+            for joint in construction.plans[0].joints
+        )
+        table.append(
+            (
+                str(k),
+                str(index + 1),
+                " + ".join(construction.parts),
+                magnets,
+                "inf" if math.isinf(construction.e_const) else f"{construction.e_const:.4f}",
+                prediction.label,
+                _margin(prediction.margin),
+                prediction.reason,
+            )
+        )
+    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
+    return "\n".join(
+        "  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip()
+        for row in table
+    )

@@ -1,0 +1,76 @@
+"""One construction's prediction: imagine it, then run its task's predictor (or say there is none)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from .tool import DEFAULT_DENSITY, imagine
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What the imagined test says of one construction.
+
+    Attributes
+    ----------
+    works : bool or None
+        Predicted to pass its task's test; None when nothing can be said (the task has no predictor, or what
+        it needs is not known, e.g. a magnet's rating with unknown attachments).
+    margin : dict
+        The figures behind it, named by the predictor: ``load`` [N], ``rating`` [N] and ``ratio`` (peak joint
+        load / rating), ``beans`` held, ...
+    reason : str
+        One line for people: ``"joint holds: 6.1 N of 10 N"``, ``"like poles repel"``.
+    seconds : float
+        Wall time of the prediction [s].
+    """
+
+    works: bool | None
+    margin: dict[str, Any] = field(default_factory=dict)
+    reason: str = ""
+    seconds: float = 0.0
+
+    @property
+    def label(self) -> str:
+        """``"works"``, ``"fails"`` or ``"?"``."""
+        return "?" if self.works is None else ("works" if self.works else "fails")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "works": self.works,
+            "margin": dict(self.margin),
+            "reason": self.reason,
+            "seconds": self.seconds,
+        }
+
+
+def predict(
+    task,
+    fixture,
+    construction,
+    clouds,
+    attachments=None,
+    *,
+    place=None,
+    density: float = DEFAULT_DENSITY,
+) -> Prediction:
+    """Predict whether ``construction`` will pass ``task``'s test (a :class:`toolmacgyver.tasks.ToolTask`)
+    on ``fixture`` (its ``[fixture]`` spec), from the perceived ``clouds`` (part -> (n, 3) [m], world frame)
+    and the told ``attachments`` (known) or the joint's ``place`` (unknown; see :func:`imagine`).
+
+    Like poles refuse to join whatever the task; a task without a predictor (``task.predict`` None) gives
+    ``works=None``.
+    """
+    start = time.perf_counter()
+    if len(construction.parts) != 2:
+        return Prediction(None, reason="only two-part tools are imagined")
+    tool = imagine(construction, clouds, attachments, place=place, density=density)
+    if tool.joint.like_poles:
+        result = Prediction(False, {"like_poles": True}, "like poles repel: the joint cannot be made")
+    elif task.predict is None:
+        result = Prediction(None, reason=f"task {task.name!r} has no predictor")
+    else:
+        result = task.load_predict()(tool, fixture)
+    return Prediction(result.works, result.margin, result.reason, round(time.perf_counter() - start, 3))
