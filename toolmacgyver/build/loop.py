@@ -201,15 +201,15 @@ class _Run:
         """``(rank index, construction)`` in the order to try them: the ranking's; with known attachments,
         configurations of one construction that tie are tried the least turn of the handle first
         (:func:`~toolmacgyver.build.places.break_ties`). With ``options.predict``, those predicted to work come
-        first, then those nothing is predicted of, then those predicted to fail, each in that order."""
+        first (with margin), then the rest, and last those whose magnets repel (like poles), each in that
+        order (:attr:`toolmacgyver.predict.Prediction.priority`)."""
         if self.options.attachments != "known":
             return list(enumerate(self.ranking))
         ordered = break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
         if not self.options.predict:
             return ordered
         self.predict(env, [(i, c) for i, c in ordered if math.isfinite(c.e_const)])
-        first = {True: 0, None: 1, False: 2}
-        return sorted(ordered, key=lambda item: first[self._predicted(item[0])])
+        return sorted(ordered, key=lambda item: self._priority(item[0]))
 
     def predict(self, env, constructions) -> None:
         """Predict every one of ``constructions`` ((rank index, construction)) from what was perceived and
@@ -242,9 +242,9 @@ class _Run:
             )
         return rows
 
-    def _predicted(self, rank_index: int):
+    def _priority(self, rank_index: int) -> int:
         prediction = self.predictions.get(rank_index)
-        return None if prediction is None else prediction.works
+        return 1 if prediction is None else prediction.priority
 
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,

@@ -26,8 +26,7 @@ def format_predictions(rows) -> str:
     table: the order, the paper's rank, parts and magnets, e_const, the prediction, its margin and why."""
     header = ("try", "rank", "parts", "magnets", "e_const", "predicted", "margin", "why")
     table = [header]
-    first = {True: 0, None: 1, False: 2}
-    ordered = sorted(rows, key=lambda row: first[row[2].works])  # stable: the ranking's order within
+    ordered = sorted(rows, key=lambda row: row[2].priority)  # stable: the ranking's order within
     for k, (index, construction, prediction) in enumerate(ordered, start=1):
         magnets = " ".join(
             "/".join("-" if a is None else str(a) for a in joint.attachments)

@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
 
     def show_predictions(rows) -> None:
         if not quiet:
-            say("predicted (the order tried: predicted to work first, then the ranking's order):")
+            say("predicted (the order tried: those predicted to work with margin, the ranking's, like poles last):")
             say(format_predictions(rows))
 
     def show_attempt(attempt) -> None:

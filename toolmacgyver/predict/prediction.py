@@ -8,6 +8,12 @@ from typing import Any
 
 from .tool import DEFAULT_DENSITY, imagine
 
+#: A prediction of success is trusted to reorder the ranking only with this much margin (peak joint load at
+#: most this fraction of the rating): the imagined blow's peak loads differ from the real ones by up to a
+#: third (hammer, B + C: 14.4 N imagined where the real joint lets go at 13.5 N; C + B: 9.7 N imagined, and
+#: the real magnets never engaged), the margin the issue asks of a holding joint is 0.7.
+CONFIDENT_RATIO = 0.7
+
 
 @dataclass(frozen=True)
 class Prediction:
@@ -31,6 +37,15 @@ class Prediction:
     margin: dict[str, Any] = field(default_factory=dict)
     reason: str = ""
     seconds: float = 0.0
+
+    @property
+    def priority(self) -> int:
+        """Where the build tries it: 0, before the ranking's order (predicted to work, with the margin of
+        :data:`CONFIDENT_RATIO`); 2, after everything else (like poles: the joint cannot be made); else 1, in
+        the ranking's order (an imagined failure is not trusted to veto: the imagined model may be wrong)."""
+        if self.works and self.margin.get("ratio", 0.0) <= CONFIDENT_RATIO:
+            return 0
+        return 2 if self.margin.get("like_poles") else 1
 
     @property
     def label(self) -> str:
