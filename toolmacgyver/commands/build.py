@@ -132,7 +132,9 @@ def run(args: argparse.Namespace) -> int:
 
     def show_predictions(rows) -> None:
         if not quiet:
-            say("predicted (the order tried: those predicted to work with margin, the ranking's, like poles last):")
+            say(
+                "predicted (the order tried: those predicted to work with margin, the ranking's, like poles last):"
+            )
             say(format_predictions(rows))
 
     def show_attempt(attempt) -> None:

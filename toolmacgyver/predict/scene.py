@@ -72,9 +72,12 @@ def build_scene(
     assembled tool goes to ``rotation @ x + translation``), held rigidly at its grip by the hand (a mocap
     body), beside ``fixture_xml`` (MJCF bodies for the worldbody; the table's top is z = 0).
 
-    Each part is its :func:`~toolmacgyver.predict.tool.columns` boxes at the tool's density; the two parts
-    touch (their contact carries load beside the weld, as in the main simulation), and the weld is glued
-    where the parts come to rest against each other (:func:`seat`), as the main simulation's magnets are.
+    Each part is its :func:`~toolmacgyver.predict.tool.columns` boxes at the tool's density, and the weld is
+    glued where the head comes to rest (:func:`seat`), as the main simulation's magnets are. The two parts do
+    not touch: the joint alone carries the load. (With contact between the imagined solids the joint's load
+    ran to 200 N on the hammer scene's B + D, the noisy solids catching on each other as the head moved on
+    the weld, where the real joint carries 6 N because D's lip bears on the handle: that contact is what the
+    imagined model does not yet get right.)
     """
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     grip = rotation @ tool.grip + translation

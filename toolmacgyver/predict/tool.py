@@ -108,6 +108,16 @@ class ImaginedTool:
     def parts(self) -> tuple[str, str]:
         return (self.handle, self.head)
 
+    def corners(self, part: str) -> np.ndarray:
+        """The corners (2k, 3) [m] of ``part``'s solid where assembly puts it: its :func:`outline_corners`
+        at its lowest and highest point (for a block, its 8 corners)."""
+        seen = self.seen[part]
+        outline = outline_corners(seen)
+        low, high = float(seen[:, 2].min()), float(seen[:, 2].max())
+        corners = np.vstack([np.column_stack([outline, np.full(len(outline), z)]) for z in (low, high)])
+        rotation, translation = self.placed[part]
+        return corners @ rotation.T + translation
+
     def mass(self, part: str) -> float:
         """[kg] ``density`` times the volume of ``part``'s solid."""
         halves = self.solids[part][1]
@@ -226,3 +236,84 @@ def static_joint_load(
     centre = (head_mass * head_centre + payload * at) / mass
     force = np.array([0.0, 0.0, -GRAVITY * mass])
     return pull_off_load(force, np.cross(centre - tool.joint.point, force))
+
+
+def outline_corners(points: np.ndarray, cell: float = COLUMN_CELL) -> np.ndarray:
+    """The corners (k, 2) [m] of a part's outline seen from above: the boundary of the cells of ``cell``
+    its cloud (n, 3) [m] occupies, traced as a polygon and simplified to within one cell (Douglas-Peucker).
+    A box gives its 4 corners, an L its 6, a disc a polygon of a few; the corners of the part's mesh, as a
+    test aiming by them (:func:`toolmacgyver.tasks.hammer.geometry.strike_face`) would see them."""
+    keys = np.floor(np.asarray(points, float)[:, :2] / cell).astype(np.int64)
+    occupied = {tuple(k) for k in np.unique(keys, axis=0).tolist()}
+    edges: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for i, j in occupied:  # each cell side with no cell beyond it, as a directed edge (counter-clockwise)
+        for (di, dj), (a, b) in (
+            ((0, -1), ((i, j), (i + 1, j))),
+            ((1, 0), ((i + 1, j), (i + 1, j + 1))),
+            ((0, 1), ((i + 1, j + 1), (i, j + 1))),
+            ((-1, 0), ((i, j + 1), (i, j))),
+        ):
+            if (i + di, j + dj) not in occupied:
+                edges.setdefault(a, []).append(b)
+    loops = []
+    while edges:
+        start = next(iter(edges))
+        loop, at = [start], start
+        while True:
+            nxt = edges[at].pop()
+            if not edges[at]:
+                del edges[at]
+            if nxt == start:
+                break
+            loop.append(nxt)
+            at = nxt
+            if at not in edges:
+                break
+        loops.append(loop)
+    outer = max(loops, key=len)
+    polygon = np.asarray(outer, dtype=float) * cell
+    return _simplify_closed(polygon, cell)
+
+
+def _simplify_closed(polygon: np.ndarray, tolerance: float) -> np.ndarray:
+    """Douglas-Peucker on a closed polygon (k, 2), split at the two vertices farthest apart; then any vertex
+    within ``tolerance`` of the line through its neighbours (the split points among them) is dropped."""
+    far = int(np.argmax(np.linalg.norm(polygon - polygon[0], axis=1)))
+    first = _simplify(polygon[: far + 1], tolerance)
+    second = _simplify(np.vstack([polygon[far:], polygon[:1]]), tolerance)
+    corners = list(np.vstack([first[:-1], second[:-1]]))
+    changed = True
+    while changed and len(corners) > 3:
+        changed = False
+        for k in range(len(corners)):
+            a, b, c = corners[k - 1], corners[k], corners[(k + 1) % len(corners)]
+            if _distance_to_line(b, a, c) <= tolerance:
+                del corners[k]
+                changed = True
+                break
+    return np.asarray(corners)
+
+
+def _distance_to_line(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    direction, offset = b - a, point - a
+    length = float(np.linalg.norm(direction))
+    if length < 1e-12:
+        return float(np.linalg.norm(offset))
+    return abs(float(offset[0] * direction[1] - offset[1] * direction[0])) / length
+
+
+def _simplify(line: np.ndarray, tolerance: float) -> np.ndarray:
+    if len(line) <= 2:
+        return line
+    a, b = line[0], line[-1]
+    direction = b - a
+    length = np.linalg.norm(direction)
+    offsets = line - a
+    if length < 1e-12:
+        distances = np.linalg.norm(offsets, axis=1)
+    else:
+        distances = np.abs(offsets[:, 0] * direction[1] - offsets[:, 1] * direction[0]) / length
+    k = int(np.argmax(distances))
+    if distances[k] <= tolerance:
+        return np.vstack([a, b])
+    return np.vstack([_simplify(line[: k + 1], tolerance)[:-1], _simplify(line[k:], tolerance)])

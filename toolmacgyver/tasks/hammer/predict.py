@@ -1,7 +1,8 @@
 """The hammer's imagined test: the blow of the imagined hammer on an imagined nail, in a private MuJoCo model.
 
 The imagined hammer (:class:`toolmacgyver.predict.ImaginedTool`) is turned as the real test turns it (its
-face chosen and aimed by :func:`.geometry.strike_face`, here on the perceived clouds), held by a hand that
+face chosen and aimed by :func:`.geometry.strike_face`, here on the corners of the perceived parts' outlines,
+:meth:`~toolmacgyver.predict.ImaginedTool.corners`, where the real test reads its meshes' vertices), held by a hand that
 comes down on the nail at the real blow's speed and presses to the same depth, with the nail held by the spec's
 friction. The magnet weld's pull-off load is measured as in the main simulation, over the blow.
 """
@@ -53,7 +54,8 @@ def predict_strike(tool, nail) -> Prediction:
     ``margin``: ``load`` (peak pull-off load [N]), ``rating`` [N], ``ratio``, ``nail_depth`` [m],
     ``lever`` [m] (the aim's distance from the joint across the blow).
     """
-    head, handle = tool.points[tool.head], tool.points[tool.handle]
+    # aimed as the real test aims, by the parts' corners (the real one reads its meshes' vertices)
+    head, handle = tool.corners(tool.head), tool.corners(tool.handle)
     normal, face, axis = strike_face(head, handle, tool.grip, tool.joint.point)
     rotation = tool_rotation(normal, axis, np.array([1.0, 0.0, 0.0]))
     start = np.array([0.0, 0.0, nail_top(nail) + START_GAP])

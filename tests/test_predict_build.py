@@ -1,0 +1,69 @@
+"""The prediction in the build: it reorders only with confidence, logs beside the outcome, and never reads
+what the camera cannot see (end-to-end, the real simulator)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from toolmacgyver.build import BuildOptions, run_build
+from toolmacgyver.errors import InputError
+from toolmacgyver.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("density", [0.0, -600.0, float("nan"), float("inf"), True])
+def test_a_density_that_is_not_a_positive_number_is_refused(density):
+    with pytest.raises(InputError, match="density must be a positive number"):
+        BuildOptions(density=density)
+
+
+def test_the_spatula_with_prediction_builds_c_d_first_and_logs_why(tmp_path):
+    """The ranking puts B + D first (its magnets' like poles refuse); told the polarities, the prediction
+    moves C + D, predicted to lift the leaf with margin, ahead: one physical attempt."""
+    report = run_build("spatula", BuildOptions(seed=0, predict=True, out_dir=tmp_path))
+    assert report.ranking[0].parts == ("B", "D")  # the paper's ranking is unchanged
+    assert report.attempts[0].construction == ("C", "D") and report.attempts[0].success
+    assert len(report.attempts) == 1
+    assert report.attempts[0].prediction["works"] is True
+    assert report.attempts[0].prediction["margin"]["ratio"] < 1.0
+    refused = [p for p in report.predictions if p["parts"] == ["B", "D"]]
+    assert refused and all(p["margin"] == {"like_poles": True} for p in refused)
+    logged = [json.loads(line) for line in report.log_path.read_text().splitlines()]
+    assert logged[0]["prediction"] == report.attempts[0].prediction
+    assert json.loads(report.summary_path.read_text())["predictions"] == report.predictions
+
+
+def test_the_prediction_does_not_change_with_what_the_camera_cannot_see():
+    """Change head C's true mass and its distribution (3x heavier, centre of mass 1 cm off) in the main
+    simulation: the cameras see the same scene and the prediction of B + C is the same to the last digit.
+    """
+    from toolmacgyver.build.scene import initial_scene, known_attachments, look, make_build_env, rank_seen
+    from toolmacgyver.predict import predict
+    from toolmacgyver.tasks import get_task
+
+    spec = load_scenario("hammer")
+    env = make_build_env(spec, BuildOptions())
+    try:
+        initial_scene(env, 0)
+        seen = look(env, rng=np.random.default_rng(0))
+        ranking = rank_seen(spec, env, seen, "known", rng=np.random.default_rng(0))
+        b_c = next(c for c in ranking if c.parts == ("B", "C"))
+        told = known_attachments(env)
+        task = get_task(spec.task)
+        before = predict(task, spec.fixture, b_c, seen.clouds, told)
+
+        body = env.mj_model.body(env.part_body_ids["C"])
+        mass, centre = float(body.mass[0]), body.ipos.copy()
+        env.mj_model.body_mass[body.id] = 3.0 * mass
+        env.mj_model.body_ipos[body.id] = centre + np.array([0.01, 0.0, 0.0])
+        again = look(env, rng=np.random.default_rng(0))
+        after = predict(task, spec.fixture, b_c, again.clouds, known_attachments(env))
+        assert env.mj_model.body_mass[body.id] == pytest.approx(3.0 * mass)  # the truth did change
+    finally:
+        env.close()
+    assert all(np.array_equal(seen.clouds[p], again.clouds[p]) for p in seen.clouds)
+    assert after.works == before.works and after.margin == before.margin
