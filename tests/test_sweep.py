@@ -402,6 +402,7 @@ def test_the_pool_stops_and_says_so_when_the_runs_file_cannot_be_written(tmp_pat
 
 
 @pytest.mark.slow
+@pytest.mark.long  # four real builds twice (48 s): in `make test-long`, to keep `make test` under 15 minutes
 def test_ray_and_the_process_pool_give_the_same_outcome_per_build(tmp_path):
     pytest.importorskip("ray")
     cases = [SweepCase(**QUICK, seed=s) for s in (0, 1)]

@@ -286,7 +286,8 @@ MISS_FRACTION = 0.5
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
+# The Sawyer build runs in `make test-long` (and the sweeps), to keep `make test` under 15 minutes.
+@pytest.mark.parametrize("robot", ["Panda", pytest.param("Sawyer", marks=pytest.mark.long)])
 def test_the_thick_bar_rests_on_the_jaws_and_the_flat_strip_turns_the_screw(tmp_path, robot):
     """Known attachments, seed 0: A+C ranks first, its 16 mm bar cannot enter the 10 mm slot and the screw is
     not turned far enough (MISSED, with the tip on the jaws); A+D, ranked second, enters and turns it at
