@@ -110,6 +110,7 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
                 "reason": a.reason,
                 "peak_loads": loads,
                 "seconds": a.seconds.get("total"),
+                "predicted": _predicted(a.prediction),
             }
         )
     planning = [
@@ -144,6 +145,13 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
     }
     record["paper_outcome"] = paper_outcome(record)
     return record
+
+
+def _predicted(prediction: dict[str, Any] | None) -> dict[str, Any] | None:
+    """An attempt's prediction (``--predict``) in brief: ``works`` (True, False or None) and ``reason``."""
+    if prediction is None:
+        return None
+    return {"works": prediction["works"], "reason": prediction["reason"]}
 
 
 def error_record(

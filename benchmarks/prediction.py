@@ -1,0 +1,83 @@
+"""Prediction quality over a sweep built with ``--predict``: predicted against actual outcome per attempt,
+the first physical attempt's success per tool and robot, and the seconds of prediction per build.
+
+Run a sweep with the prediction first, then point this at its folder:
+
+    toolmacgyver sweep hammer spoon spatula --robots Panda,Sawyer --seeds 0-19 --predict --out logs/sweep-predict
+    python benchmarks/prediction.py logs/sweep-predict
+
+Prints, per (scenario, robot): builds, first physical attempt successful, a working tool, median physical
+attempts; then the confusion matrix of every physical attempt (rows: predicted works / fails / nothing said;
+columns: the attempt worked / failed) and the accuracy over attempts something was predicted of; then the
+median and largest prediction time per build [s] (the build's ``predict`` stage: every construction
+imagined and tested). Issue 20's targets: first attempt >= 90%, accuracy >= 90%, <= 20 s per build.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+
+
+def load(folder: Path) -> list[dict]:
+    runs = folder / "runs.jsonl"
+    if not runs.is_file():
+        sys.exit(f"{runs}: no such file; run `toolmacgyver sweep ... --predict --out {folder}` first")
+    records = [json.loads(line) for line in runs.read_text().splitlines() if line.strip()]
+    latest = {r["key"]: r for r in records}  # a resumed sweep may hold a case twice: the last one counts
+    return [r for r in latest.values() if r.get("status") == "done"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", type=Path, help="a sweep folder (holds runs.jsonl)")
+    args = parser.parse_args()
+    runs = load(args.folder)
+    if not runs:
+        sys.exit(f"{args.folder}: no finished builds")
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for run in runs:
+        groups[(run["scenario"], run["robot"])].append(run)
+    print(
+        f"{'scenario':10} {'robot':7} {'builds':>6} {'first ok':>9} {'working':>8} {'attempts (median)':>18}"
+    )
+    for (scenario, robot), group in sorted(groups.items()):
+        first = sum(r["first_success"] == 1 for r in group)
+        working = sum(bool(r["success"]) for r in group)
+        attempts = statistics.median(r["n_attempts"] for r in group)
+        n = len(group)
+        print(f"{scenario:10} {robot:7} {n:6d} {first:5d}/{n:<3d} {working:4d}/{n:<3d} {attempts:18g}")
+    confusion: Counter = Counter()
+    by_scenario: dict[str, Counter] = defaultdict(Counter)
+    for run in runs:
+        for attempt in run["attempts"]:
+            predicted = (attempt.get("predicted") or {}).get("works")
+            key = ({True: "works", False: "fails", None: "nothing said"}[predicted], bool(attempt["success"]))
+            confusion[key] += 1
+            by_scenario[run["scenario"]][key] += 1
+    print("\nphysical attempts: predicted (rows) against what happened (columns)")
+    print(f"{'':14} {'worked':>7} {'failed':>7}")
+    for row in ("works", "fails", "nothing said"):
+        print(f"{row:14} {confusion[(row, True)]:7d} {confusion[(row, False)]:7d}")
+
+    def accuracy(counts: Counter) -> str:
+        right = counts[("works", True)] + counts[("fails", False)]
+        said = right + counts[("works", False)] + counts[("fails", True)]
+        return f"{right}/{said} = {100 * right / said:.0f}%" if said else "-"
+
+    print(f"accuracy over the attempts something was predicted of: {accuracy(confusion)}")
+    for scenario, counts in sorted(by_scenario.items()):
+        print(f"  {scenario}: {accuracy(counts)}")
+    seconds = [float(r["phases"].get("predict", 0.0)) for r in runs]
+    print(
+        f"\nprediction per build: median {statistics.median(seconds):.2f} s, largest {max(seconds):.2f} s "
+        f"({len(seconds)} builds)"
+    )
+
+
+if __name__ == "__main__":
+    main()
