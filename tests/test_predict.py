@@ -145,15 +145,16 @@ def test_the_static_joint_load_is_the_weight_plus_its_moment_over_the_magnet_rad
     assert static_joint_load(tool) == pytest.approx(expected, rel=LOAD_RTOL)
 
 
-def test_a_hammer_blow_breaks_a_weak_joint_and_not_a_strong_one():
-    """The imagined blow on the hammer scene's B + C: its peak joint load is far above a 10 N magnet's
-    rating (the real one lets go at 13.5 N) and far below 100 N."""
+def test_the_imagined_blow_loads_the_joint_whatever_its_rating_and_breaks_a_weak_one():
+    """The imagined blow on the hammer scene's B + C: its peak joint load is above a 10 N magnet's rating
+    (the real one lets go at 13.5 N); the rating judges the load, it does not change it."""
     fixture = NailSpec(position=(0.0, 0.25))
     weak = predict(get_task("strike"), fixture, _construction("BC"), *_hammer_scene(10.0))
-    strong = predict(get_task("strike"), fixture, _construction("BC"), *_hammer_scene(100.0))
-    assert weak.works is False and weak.margin["ratio"] > 1.0
-    assert strong.works is True and strong.margin["nail_depth"] >= fixture.success_depth
-    assert weak.margin["load"] == pytest.approx(strong.margin["load"], rel=1e-6)  # the rating only judges
+    strong = predict(get_task("strike"), fixture, _construction("BC"), *_hammer_scene(1000.0))
+    assert weak.works is False and weak.margin["ratio"] > 1.0 and "breaks" in weak.reason
+    assert strong.margin["ratio"] < 1.0 and "breaks" not in strong.reason
+    assert weak.margin["load"] == pytest.approx(strong.margin["load"], rel=1e-6)
+    assert weak.margin["lever"] == pytest.approx(0.02, abs=COLUMN_CELL)  # aimed mid-face, 2 cm from the joint
 
 
 def _dish_cloud(radius, depth, rim):

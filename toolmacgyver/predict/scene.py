@@ -23,6 +23,11 @@ JOINT_SOLREF = (0.02, 1.0)
 #: ... and while the imagined magnets seat (the main simulation's soft pull while they close), for this long [s].
 SEATING_SOLREF = (0.15, 1.0)
 SEATING_TIME = 0.3
+#: Whether the imagined parts touch each other. They do not: with contact between the imagined solids,
+#: the hammer scene's B + D loaded its joint with 130-190 N in the imagined blow (the noisy solids catch on
+#: each other as the head moves on the weld), where the real joint carries 6 N because D's lip bears on
+#: the handle. That contact is what the imagined model does not yet get right; the joint carries it all.
+PART_CONTACT = False
 #: MuJoCo friction (sliding, torsional, rolling) of the imagined parts: the scenario parts' default.
 PART_FRICTION = (1.0, 0.005, 0.0001)
 
@@ -35,7 +40,8 @@ def _floats(values) -> str:
 class ImaginedScene:
     """The compiled model and its data, with the ids a test needs.
 
-    ``hand``: the mocap body the handle is welded to at the grip; ``bodies[part]``: each part's body;
+    ``hand``: the body holding the handle at the grip, on three slide joints whose motion the test
+    prescribes (:meth:`move_hand`); ``bodies[part]``: each part's body;
     ``joint``: the magnet weld's equality id.
     """
 
@@ -58,8 +64,14 @@ class ImaginedScene:
             return 0.0
         return pull_off_load(data.efc_force[rows[:3]], data.efc_force[rows[3:6]])
 
-    def move_hand(self, position: np.ndarray) -> None:
-        self.data.mocap_pos[self.model.body_mocapid[self.hand]] = position
+    def move_hand(self, offset: np.ndarray, velocity: np.ndarray) -> None:
+        """Put the hand at ``offset`` (3,) [m] from where it started, moving at ``velocity`` (3,) [m/s]: a
+        prescribed motion (the arm's stiffness is not modelled), whose speed the constraints see (a mocap
+        body's would be zero, and a weld's damping would brake the head against it)."""
+        address = int(self.model.jnt_qposadr[self.model.body_jntadr[self.hand]])
+        dof = int(self.model.body_dofadr[self.hand])
+        self.data.qpos[address : address + 3] = offset
+        self.data.qvel[dof : dof + 3] = velocity
 
 
 def build_scene(
@@ -69,15 +81,12 @@ def build_scene(
     fixture_xml: str = "",
 ) -> ImaginedScene:
     """The imagined ``tool`` moved by ``rotation`` (3, 3) and ``translation`` (3,) [m] (a point ``x`` of the
-    assembled tool goes to ``rotation @ x + translation``), held rigidly at its grip by the hand (a mocap
-    body), beside ``fixture_xml`` (MJCF bodies for the worldbody; the table's top is z = 0).
+    assembled tool goes to ``rotation @ x + translation``), held rigidly at its grip by the hand, beside
+    ``fixture_xml`` (MJCF bodies for the worldbody; the table's top is z = 0).
 
     Each part is its :func:`~toolmacgyver.predict.tool.columns` boxes at the tool's density, and the weld is
     glued where the head comes to rest (:func:`seat`), as the main simulation's magnets are. The two parts do
-    not touch: the joint alone carries the load. (With contact between the imagined solids the joint's load
-    ran to 200 N on the hammer scene's B + D, the noisy solids catching on each other as the head moved on
-    the weld, where the real joint carries 6 N because D's lip bears on the handle: that contact is what the
-    imagined model does not yet get right.)
+    not touch (:data:`PART_CONTACT`): the joint alone carries the load.
     """
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     grip = rotation @ tool.grip + translation
@@ -104,12 +113,14 @@ def build_scene(
   <worldbody>
     <geom name="table" type="plane" size="1 1 0.01" pos="0 0 0"/>
     {fixture_xml}
-    <body name="hand" mocap="true" pos="{_floats(grip)}">
-      <body name="{tool.handle}">{geoms[tool.handle]}</body>
+    <body name="hand" pos="{_floats(grip)}" gravcomp="1">
+      <joint name="hand_x" type="slide" axis="1 0 0"/><joint name="hand_y" type="slide" axis="0 1 0"/>
+      <joint name="hand_z" type="slide" axis="0 0 1"/>
+      <body name="{tool.handle}" gravcomp="1">{geoms[tool.handle]}</body>
     </body>
     <body name="{tool.head}" pos="{_floats(origins[tool.head])}"><freejoint/>{geoms[tool.head]}</body>
   </worldbody>
-  <contact><exclude body1="{tool.handle}" body2="{tool.head}"/></contact>
+{"" if PART_CONTACT else f'<contact><exclude body1="{tool.handle}" body2="{tool.head}"/></contact>'}
   <equality>
     <weld name="joint" body1="{tool.handle}" body2="{tool.head}" anchor="{_floats(joint_point - origins[tool.head])}"
           solref="{_floats(SEATING_SOLREF)}"/>

@@ -5,6 +5,13 @@ face chosen and aimed by :func:`.geometry.strike_face`, here on the corners of t
 :meth:`~toolmacgyver.predict.ImaginedTool.corners`, where the real test reads its meshes' vertices), held by a hand that
 comes down on the nail at the real blow's speed and presses to the same depth, with the nail held by the spec's
 friction. The magnet weld's pull-off load is measured as in the main simulation, over the blow.
+
+What it gets wrong (measured on the hammer scene, seeds 0-2 and 9): the imagined hand is rigid where the real
+arm yields, and the imagined parts do not touch (:data:`toolmacgyver.predict.scene.PART_CONTACT`), so the
+joint carries the whole blow. Every imagined hammer breaks: B + C at 25-41 N (the real one lets go at
+13.5 N), and B + D too (140-190 N, its head turning on the weld until the handle meets the nail), where the
+real B + D holds at 6 N. So the build does not trust it (:attr:`toolmacgyver.predict.Prediction.priority`):
+the hammer is built in the ranking's order.
 """
 
 from __future__ import annotations
@@ -64,7 +71,6 @@ def predict_strike(tool, nail) -> Prediction:
     model, data = scene.model, scene.data
     slide = model.joint("nail_slide")
     qpos = int(slide.qposadr[0])
-    grip = rotation @ tool.grip + translation
     velocity = np.array([0.0, 0.0, -STRIKE_SPEED])
     dof = int(model.body_dofadr[scene.bodies[tool.head]])
     data.qvel[dof : dof + 3] = velocity  # the hand is at the blow's speed already, and so is the tool
@@ -73,7 +79,8 @@ def predict_strike(tool, nail) -> Prediction:
     hold = int(np.ceil(STRIKE_HOLD / model.opt.timestep))
     peak = 0.0
     for k in range(steps + hold):
-        scene.move_hand(grip + velocity * model.opt.timestep * min(k + 1, steps))
+        moving = k < steps
+        scene.move_hand(velocity * model.opt.timestep * min(k, steps), velocity if moving else np.zeros(3))
         mujoco.mj_step(model, data)
         peak = max(peak, scene.joint_load())
         if -data.qpos[qpos] >= nail.success_depth:
