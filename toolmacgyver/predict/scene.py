@@ -23,11 +23,14 @@ JOINT_SOLREF = (0.02, 1.0)
 #: ... and while the imagined magnets seat (the main simulation's soft pull while they close), for this long [s].
 SEATING_SOLREF = (0.15, 1.0)
 SEATING_TIME = 0.3
-#: Whether the imagined parts touch each other. They do not: with contact between the imagined solids,
-#: the hammer scene's B + D loaded its joint with 130-190 N in the imagined blow (the noisy solids catch on
-#: each other as the head moves on the weld), where the real joint carries 6 N because D's lip bears on
-#: the handle. That contact is what the imagined model does not yet get right; the joint carries it all.
-PART_CONTACT = False
+#: The imagined parts touch each other, so a head that reaches round the handle (a lip, a hook) bears on it
+#: as the real one does (the hammer scene's D: up to 26 N of contact at its lip's tip in the real blow).
+PART_CONTACT = True
+#: The hand: the arm's apparent mass at the hand [kg] and the stiffness [N/m] of the drive that holds it to
+#: its path (critically damped). An arm is neither rigid nor limp: a hand that follows its path rigidly
+#: loaded every imagined joint with 100-200 N at the nail, as the parts could not give.
+HAND_MASS = 2.0
+HAND_STIFFNESS = 2000.0
 #: MuJoCo friction (sliding, torsional, rolling) of the imagined parts: the scenario parts' default.
 PART_FRICTION = (1.0, 0.005, 0.0001)
 
@@ -65,13 +68,10 @@ class ImaginedScene:
         return pull_off_load(data.efc_force[rows[:3]], data.efc_force[rows[3:6]])
 
     def move_hand(self, offset: np.ndarray, velocity: np.ndarray) -> None:
-        """Put the hand at ``offset`` (3,) [m] from where it started, moving at ``velocity`` (3,) [m/s]: a
-        prescribed motion (the arm's stiffness is not modelled), whose speed the constraints see (a mocap
-        body's would be zero, and a weld's damping would brake the head against it)."""
-        address = int(self.model.jnt_qposadr[self.model.body_jntadr[self.hand]])
-        dof = int(self.model.body_dofadr[self.hand])
-        self.data.qpos[address : address + 3] = offset
-        self.data.qvel[dof : dof + 3] = velocity
+        """Command the hand to ``offset`` (3,) [m] from where it started, moving at ``velocity`` (3,) [m/s]:
+        its drive's set point leads the path by the lag a steady motion has on it, so the hand keeps to the
+        path until something resists it (:data:`HAND_MASS`, :data:`HAND_STIFFNESS`)."""
+        self.data.ctrl[:3] = np.asarray(offset) + np.asarray(velocity) * _hand_damping() / HAND_STIFFNESS
 
 
 def build_scene(
@@ -85,8 +85,8 @@ def build_scene(
     ``fixture_xml`` (MJCF bodies for the worldbody; the table's top is z = 0).
 
     Each part is its :func:`~toolmacgyver.predict.tool.columns` boxes at the tool's density, and the weld is
-    glued where the head comes to rest (:func:`seat`), as the main simulation's magnets are. The two parts do
-    not touch (:data:`PART_CONTACT`): the joint alone carries the load.
+    glued where the head comes to rest (:func:`seat`), as the main simulation's magnets are. The two parts
+    touch (:data:`PART_CONTACT`), so contact between them carries load beside the joint.
     """
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     grip = rotation @ tool.grip + translation
@@ -114,6 +114,7 @@ def build_scene(
     <geom name="table" type="plane" size="1 1 0.01" pos="0 0 0"/>
     {fixture_xml}
     <body name="hand" pos="{_floats(grip)}" gravcomp="1">
+      <inertial pos="0 0 0" mass="{HAND_MASS:.6g}" diaginertia="1e-3 1e-3 1e-3"/>
       <joint name="hand_x" type="slide" axis="1 0 0"/><joint name="hand_y" type="slide" axis="0 1 0"/>
       <joint name="hand_z" type="slide" axis="0 0 1"/>
       <body name="{tool.handle}" gravcomp="1">{geoms[tool.handle]}</body>
@@ -121,6 +122,9 @@ def build_scene(
     <body name="{tool.head}" pos="{_floats(origins[tool.head])}"><freejoint/>{geoms[tool.head]}</body>
   </worldbody>
 {"" if PART_CONTACT else f'<contact><exclude body1="{tool.handle}" body2="{tool.head}"/></contact>'}
+  <actuator>
+    {"".join(f'<position joint="hand_{a}" kp="{HAND_STIFFNESS:.6g}" kv="{_hand_damping():.6g}"/>' for a in "xyz")}
+  </actuator>
   <equality>
     <weld name="joint" body1="{tool.handle}" body2="{tool.head}" anchor="{_floats(joint_point - origins[tool.head])}"
           solref="{_floats(SEATING_SOLREF)}"/>
@@ -133,6 +137,11 @@ def build_scene(
     scene = ImaginedScene(model, data, body, model.body("hand").id, model.equality("joint").id)
     seat(scene)
     return scene
+
+
+def _hand_damping() -> float:
+    """[N s/m] critical damping of the hand's drive."""
+    return 2.0 * float(np.sqrt(HAND_STIFFNESS * HAND_MASS))
 
 
 def seat(scene: ImaginedScene) -> None:

@@ -35,9 +35,10 @@ def strike_face(
     The blow is aimed at the face's point on the line through the centroid of the head's points. For a plain
     block that is the middle of the face; for an L-shaped head such as the hammer scene's D, whose lip beside
     the handle carries half its mesh corners, it lies near the joint, so the blow has a short lever on the
-    magnets. Measured in the hammer scene (build resets, seeds 0-2, Panda): the lip itself is not touching the
-    handle at the peak load; the shorter lever is what keeps D's joint at 5.6-6.4 N where C's (struck
-    mid-face, 2 cm from the joint) reaches 10-14 N against a 10 N rating.
+    magnets, and the blow drives the lip against the handle's side. Measured in the hammer scene (Panda, seed
+    1): the nail pushes back with up to 18 N while the lip's tip bears on the handle with up to 26 N, and the
+    magnets carry 5.8 N at most; C's joint (struck mid-face, 2 cm from the joint, nothing beside the handle)
+    lets go at 13.5 N on its 10 N magnets.
     """
     points = np.asarray(head_points, dtype=float)
     centroid = points.mean(axis=0)

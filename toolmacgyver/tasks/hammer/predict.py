@@ -6,12 +6,17 @@ face chosen and aimed by :func:`.geometry.strike_face`, here on the corners of t
 comes down on the nail at the real blow's speed and presses to the same depth, with the nail held by the spec's
 friction. The magnet weld's pull-off load is measured as in the main simulation, over the blow.
 
-What it gets wrong (measured on the hammer scene, seeds 0-2 and 9): the imagined hand is rigid where the real
-arm yields, and the imagined parts do not touch (:data:`toolmacgyver.predict.scene.PART_CONTACT`), so the
-joint carries the whole blow. Every imagined hammer breaks: B + C at 25-41 N (the real one lets go at
-13.5 N), and B + D too (140-190 N, its head turning on the weld until the handle meets the nail), where the
-real B + D holds at 6 N. So the build does not trust it (:attr:`toolmacgyver.predict.Prediction.priority`):
-the hammer is built in the ranking's order.
+The hand is the arm's apparent mass on a stiff drive (:data:`toolmacgyver.predict.scene.HAND_MASS`,
+``HAND_STIFFNESS``): a rigid hand, or a mocap one, loaded every imagined joint with 100-200 N. From 1 to 4 kg
+and 1000 to 4000 N/m the outcomes below are the same (B + C 12.6-21.8 N, B + D 10.2-15.2 N, seed 9 25-33 N).
+
+What it gets wrong (the hammer scene, Panda, seeds 0-2 and 9): B + C's imagined joint peaks at 13.6-16.3 N
+(the real one lets go at 13.5 N), but B + D's at 10.4-12.6 N (31 N at seed 9), where the real one holds at
+6 N: in the real blow D's lip bears on the handle (up to 26 N of contact at its tip), and the perceived lip
+stands 2.2-4.4 mm off the handle's side where the real one stands 0.5 mm off (the camera sees little of
+the notch between the lip and the block), so the imagined head turns further on its weld before the lip
+bears. Both are predicted to break, so the build does not move either
+(:attr:`toolmacgyver.predict.Prediction.priority`): the hammer is built in the ranking's order.
 """
 
 from __future__ import annotations
