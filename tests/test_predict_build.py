@@ -24,7 +24,13 @@ def test_a_density_that_is_not_a_positive_number_is_refused(density):
 def test_the_spatula_with_prediction_builds_c_d_first_and_logs_why(tmp_path):
     """The ranking puts B + D first (its magnets' like poles refuse); told the polarities, the prediction
     moves C + D, predicted to lift the leaf with margin, ahead: one physical attempt."""
-    report = run_build("spatula", BuildOptions(seed=0, predict=True, out_dir=tmp_path))
+    from toolmacgyver.viz import Recorder
+    from toolmacgyver.viz.readback import read_recording
+
+    with Recorder(tmp_path / "run.rrd", contact_sheet=False) as recorder:
+        report = run_build(
+            "spatula", BuildOptions(seed=0, predict=True, out_dir=tmp_path), **recorder.callbacks()
+        )
     assert report.ranking[0].parts == ("B", "D")  # the paper's ranking is unchanged
     assert report.attempts[0].construction == ("C", "D") and report.attempts[0].success
     assert len(report.attempts) == 1
@@ -35,6 +41,10 @@ def test_the_spatula_with_prediction_builds_c_d_first_and_logs_why(tmp_path):
     logged = [json.loads(line) for line in report.log_path.read_text().splitlines()]
     assert logged[0]["prediction"] == report.attempts[0].prediction
     assert json.loads(report.summary_path.read_text())["predictions"] == report.predictions
+    contents = read_recording(tmp_path / "run.rrd")
+    table = contents.texts["/ranking/predicted"][0]
+    assert "like poles" in table and "C + D" in table
+    assert any("predicted: works" in text for text in contents.texts["/attempts/detail"])
 
 
 def test_the_prediction_does_not_change_with_what_the_camera_cannot_see():

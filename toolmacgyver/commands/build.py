@@ -188,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
                 on_planning=show_planning,
                 on_stage=show_stage,
                 on_fit=fit_bar,
-                on_prediction=show_predictions,
+                on_prediction=_both(show_predictions, hooks.get("on_prediction")),
             )
         finally:
             fit_bar.close()

@@ -74,6 +74,10 @@ def attempt_markdown(attempt) -> str:
         "",
         f"**{'SUCCESS' if attempt.success else 'FAILED'}**: {attempt.reason or '-'}",
     ]
+    prediction = getattr(attempt, "prediction", None)
+    if prediction:
+        label = {True: "works", False: "fails", None: "?"}[prediction["works"]]
+        lines.append(f"\npredicted: {label}: {prediction['reason']}")
     e_const = attempt.e_const
     lines.append(f"\ne_const = {e_const:.4f}" if math.isfinite(e_const) else "\ne_const = ∞")
     if attempt.attachment:

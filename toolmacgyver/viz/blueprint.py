@@ -64,6 +64,7 @@ def build_blueprint(
     ]
     documents = rrb.Tabs(
         rrb.TextDocumentView(origin="ranking/table", name="ranking"),
+        rrb.TextDocumentView(origin="ranking/predicted", name="predicted (--predict)"),
         rrb.TextDocumentView(origin="attempts/detail", name="attempt (attempt timeline)"),
     )
     right = rrb.Vertical(rrb.Tabs(*images), documents, row_shares=[1, 1]) if images else documents

@@ -127,6 +127,15 @@ def ranking_markdown(ranking, *, limit: int = TABLE_ROWS) -> str:
     return "\n".join(lines)
 
 
+def log_predictions(stream: rr.RecordingStream, rows) -> None:
+    """Log a build's predictions (``--predict``; ``rows``: (rank index, construction, Prediction) in the order
+    they will be tried) as the ``ranking/predicted`` table."""
+    from ..build.report import format_predictions
+
+    text = "# Predicted, in the order tried\n\n```\n" + format_predictions(rows) + "\n```"
+    stream.log("ranking/predicted", rr.TextDocument(text, media_type="text/markdown"), static=True)
+
+
 def log_ranking(
     stream: rr.RecordingStream,
     ranking,

@@ -39,7 +39,7 @@ from .colors import part_colors
 from .magnet_loads import SERIES_FLUSH as SERIES_FLUSH
 from .magnet_loads import MagnetLoads, log_magnet_event
 from .perception import log_perception
-from .ranking import log_ranking
+from .ranking import log_predictions, log_ranking
 from .scene import SceneStream, geometry_key
 from .stream import checkpoint, close_recording, open_recording, viewer_unavailable_reason
 from .video import (
@@ -184,6 +184,7 @@ class Recorder:
             "on_ranking": self.on_ranking,
             "on_attempt_start": self.on_attempt_start,
             "on_attempt": self.on_attempt,
+            "on_prediction": lambda rows: log_predictions(self.stream, rows),
         }
 
     def attach(self, env) -> None:
