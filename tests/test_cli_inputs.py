@@ -224,3 +224,11 @@ def test_the_scenarios_offered_by_build_and_sweep_are_those_in_tasks(tmp_path, m
     assert all(name in offered for name in scenario_names()) and "rake" in offered
     monkeypatch.setenv("TOOLMACGYVER_TASKS", str(tmp_path))  # a folder with no specs: only a path will do
     assert scenario_choices() == "a path to a scenario .toml"
+
+
+@pytest.mark.parametrize("density", ["-1", "0", "nan"])
+def test_a_build_refuses_a_density_that_is_not_positive_in_one_line(tmp_path, density):
+    done = _cli(["build", "hammer", "--predict", "--density", density, "--no-record", "--out", str(tmp_path)])
+    assert done.returncode == 2
+    (line,) = done.stderr.strip().splitlines()
+    assert "density must be a positive number [kg/m^3]" in line and "Traceback" not in line, line
