@@ -96,15 +96,16 @@ def predict_strike(tool, nail) -> Prediction:
     rating = tool.joint.rating
     margin = {"load": round(peak, 3), "nail_depth": round(depth, 4), "lever": round(lever, 4)}
     driven = depth >= nail.success_depth
-    if rating is None:
-        return Prediction(None, margin, f"peak joint load {peak:.1f} N; the magnets' rating is not known")
-    margin.update(rating=rating, ratio=round(peak / rating, 3))
-    if peak > rating:
-        return Prediction(False, margin, f"the joint breaks: {peak:.1f} N on a {rating:g} N joint")
+    if rating is not None:
+        margin.update(rating=rating, ratio=round(peak / rating, 3))
+        if peak > rating:
+            return Prediction(False, margin, f"the joint breaks: {peak:.1f} N on a {rating:g} N joint")
     if not driven:
         return Prediction(
             False, margin, f"the nail goes in {depth * 1e3:.1f} mm of {nail.success_depth * 1e3:.0f}"
         )
+    if rating is None:
+        return Prediction(None, margin, f"peak joint load {peak:.1f} N; the magnets' rating is not known")
     return Prediction(
         True, margin, f"the joint holds: {peak:.1f} N of {rating:g} N; nail in {depth * 1e3:.0f} mm"
     )
