@@ -237,3 +237,9 @@ def test_the_build_moves_only_confident_predictions(works, margin, priority):
     from toolmacgyver.predict import Prediction
 
     assert Prediction(works, margin).priority == priority
+
+
+def test_the_build_assumes_the_prediction_default_density():
+    from toolmacgyver.build import BuildOptions
+
+    assert BuildOptions().density == DEFAULT_DENSITY
