@@ -127,6 +127,8 @@ def test_strike_breaks_the_plain_head_and_the_braced_head_drives_the_nail(robot)
         assert braced.details["nail_depth"] >= env.fixture.spec.success_depth
         strength = min(m.strength for p in ("B", "D") for m in env.scenario.part(p).magnets)
         assert 0 < max(braced.details["peak_loads"].values()) < strength
+        # D's hook bears the blow by contact beside the magnets (the paper: D "provided needed support")
+        assert max(braced.details["peak_contacts"].values()) > max(braced.details["peak_loads"].values())
         assert braced.ok and outcomes["D_intact"], (
             braced.reason
         )  # seated softly, nothing broke while building

@@ -509,7 +509,9 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
         status=Status.BROKE,
         stage="strike",
         peak_loads={"B0-D0": 7.5},
+        peak_contacts={"B0-D0": 3.0},
         events=[{"source": "magnet", "kind": "broke", "parts": ["B", "D"], "magnets": [0, 0], "load": 10.2}],
+        prediction=None,
     )
     report = SimpleNamespace(
         attempts=[broke], planning=[], constructions_tried=1, ranking=[], seconds={}, success=False
@@ -519,4 +521,5 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
     )
     (attempt,) = record["attempts"]
     assert attempt["category"] == "broke" and attempt["stage"] == "strike"
-    assert attempt["peak_loads"]["B0-D0"] == {"load": 10.2, "rating": 10.0, "ratio": 1.02}
+    assert attempt["peak_loads"]["B0-D0"] == {"load": 10.2, "rating": 10.0, "ratio": 1.02, "contact": 3.0}
+    assert attempt["predicted"] is None

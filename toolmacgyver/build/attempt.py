@@ -212,12 +212,14 @@ class _Stages:
                 "steps": result.steps,
                 "sim_time": round(result.sim_time, 3),
                 # what the motion measured: beans carried, the nail's depth, the heading used ...
-                "details": {k: v for k, v in details.items() if k != "peak_loads"},
+                "details": {k: v for k, v in details.items() if k not in ("peak_loads", "peak_contacts")},
             }
         )
         attempt.events.extend(dict(e) for e in result.events)
         for pair, load in details.get("peak_loads", {}).items():
             attempt.peak_loads[str(pair)] = max(attempt.peak_loads.get(str(pair), 0.0), float(load))
+        for pair, load in details.get("peak_contacts", {}).items():
+            attempt.peak_contacts[str(pair)] = max(attempt.peak_contacts.get(str(pair), 0.0), float(load))
         if not result.ok:
             attempt.status, attempt.stage, attempt.reason = result.status, name, f"{name}: {result.message}"
         return result.ok

@@ -40,6 +40,9 @@ class Attempt:
     stages: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     peak_loads: dict[str, float] = field(default_factory=dict)
+    peak_contacts: dict[str, float] = field(default_factory=dict)
+    """Per magnet pair, the peak normal force [N] of the contacts between its two parts during the test: the
+    load their shapes bore beside the magnets (``peak_loads``)."""
     seconds: dict[str, float] = field(default_factory=dict)
     physical: bool = True
     prediction: dict[str, Any] | None = None

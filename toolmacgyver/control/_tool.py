@@ -69,22 +69,27 @@ def intact(env: ToolEnv, handle_part: str) -> bool:
 
 
 class PeakLoads:
-    """Peak pull-off load [N] of every engaged magnet pair over an interval (the pairs' running peak is
-    restarted for the interval and restored to the overall maximum afterwards)."""
+    """Peak pull-off load [N] of every engaged magnet pair over an interval, and the peak normal force [N] of
+    the contacts between its two parts (``contacts``, after :meth:`finish`); the pairs' running peaks are
+    restarted for the interval and restored to the overall maximum afterwards."""
 
     def __init__(self, env: ToolEnv):
         self.env = env
         self._events = len(env.magnets.events)
-        self._saved = [pair.peak_load for pair in env.magnets.pairs]
+        self._saved = [(pair.peak_load, pair.peak_contact) for pair in env.magnets.pairs]
+        self.contacts: dict[str, float] = {}
         for pair in env.magnets.pairs:
-            pair.peak_load = 0.0
+            pair.peak_load = pair.peak_contact = 0.0
 
     def finish(self) -> dict[str, float]:
         peaks = {}
-        for pair, saved in zip(self.env.magnets.pairs, self._saved, strict=True):
+        for pair, (saved, saved_contact) in zip(self.env.magnets.pairs, self._saved, strict=True):
+            key = f"{pair.a.part}{pair.a.index}-{pair.b.part}{pair.b.index}"
             if pair.peak_load > 0:
-                peaks[f"{pair.a.part}{pair.a.index}-{pair.b.part}{pair.b.index}"] = float(pair.peak_load)
+                peaks[key] = float(pair.peak_load)
+                self.contacts[key] = round(float(pair.peak_contact), 3)
             pair.peak_load = max(saved, pair.peak_load)
+            pair.peak_contact = max(saved_contact, pair.peak_contact)
         breaks = [e for e in self.env.magnets.events[self._events :] if e.kind == "broke"]
         for event in breaks:
             key = f"{event.parts[0]}{event.magnets[0]}-{event.parts[1]}{event.magnets[1]}"

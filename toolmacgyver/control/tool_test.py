@@ -265,6 +265,7 @@ def run_tool_test(test: ToolTest, env, handle_part: str, *, arm: Arm | None = No
     details = {
         **test.measure(env, plan, context),
         "peak_loads": loads,
+        "peak_contacts": peaks.contacts,
         "heading_deg": plan.heading_deg,
         **{f"{name}_ok": moved.ok for name, moved in context.get("moved", {}).items() if not moved.ok},
     }

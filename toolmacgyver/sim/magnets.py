@@ -74,6 +74,9 @@ class MagnetPair:
     weld: str
     state: Literal["idle", "engaged", "refusing"] = "idle"
     peak_load: float = 0.0
+    #: The largest total normal force [N] of the contacts between the two parts while engaged: the load the
+    #: parts' shapes bear beside the magnets (a hook, a lip, faces pressed together).
+    peak_contact: float = 0.0
     seated: bool = False
     engaged_at: float = 0.0
 
@@ -111,7 +114,7 @@ class MagnetSystem:
     def reset(self, data: mujoco.MjData) -> None:
         """All welds off, no events (the model's ``eq_active0`` is off for every magnet weld)."""
         for pair, eq in zip(self.pairs, self._eq, strict=True):
-            pair.state, pair.peak_load, pair.seated = "idle", 0.0, False
+            pair.state, pair.peak_load, pair.peak_contact, pair.seated = "idle", 0.0, 0.0, False
             data.eq_active[eq] = 0
             self._mj_model.eq_solref[eq] = WELD_SOLREF
         self.events.clear()
@@ -134,6 +137,24 @@ class MagnetSystem:
             rows = np.flatnonzero(is_equality & (efc_id == eq))
             if rows.size >= 6:
                 loads[k] = pull_off_load(data.efc_force[rows[:3]], data.efc_force[rows[3:6]])
+        return loads
+
+    def contact_loads(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """The total normal force [N] of the contacts between the two parts of every engaged pair (0 where
+        not engaged)."""
+        loads = np.zeros(len(self.pairs))
+        if data.ncon == 0 or not any(p.state == "engaged" for p in self.pairs):
+            return loads
+        bodies = model.geom_bodyid[np.stack([data.contact.geom1, data.contact.geom2])]
+        force = np.zeros(6)
+        for k, pair in enumerate(self.pairs):
+            if pair.state != "engaged":
+                continue
+            a, b = self._body_a[k], self._body_b[k]
+            between = ((bodies[0] == a) & (bodies[1] == b)) | ((bodies[0] == b) & (bodies[1] == a))
+            for i in np.flatnonzero(between):
+                mujoco.mj_contactForce(model, data, int(i), force)
+                loads[k] += abs(force[0])
         return loads
 
     def connected_parts(self) -> list[tuple[str, str]]:
@@ -177,6 +198,7 @@ class MagnetSystem:
             return []
         new_events = []
         loads = self.loads(data)
+        contacts = self.contact_loads(model, data)
         *_, distance, facing = self._geometry(data)
         captured = (distance < self.capture_distance) & facing
         welded_parts = {frozenset((p.a.part, p.b.part)) for p in self.pairs if p.state == "engaged"}
@@ -189,6 +211,7 @@ class MagnetSystem:
                     self._hold_in_place(model, data, k)
                     pair.seated = True
                 pair.peak_load = max(pair.peak_load, loads[k])
+                pair.peak_contact = max(pair.peak_contact, contacts[k])
                 if loads[k] > pair.strength:
                     data.eq_active[self._eq[k]] = 0
                     pair.state, pair.seated = "idle", False

@@ -98,6 +98,7 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
                 "load": round(float(load), 3),
                 "rating": rating,
                 "ratio": round(float(load) / rating, 3) if rating else None,
+                "contact": a.peak_contacts.get(pair),
             }
         attempts.append(
             {

@@ -100,7 +100,10 @@ def attempt_markdown(attempt) -> str:
         lines += ["", "## Events", ""] + [f"- {event_text(e)}" for e in attempt.events]
     if attempt.peak_loads:
         lines += ["", "## Peak magnet loads", ""]
-        lines += [f"- {pair}: {load:.2f} N" for pair, load in attempt.peak_loads.items()]
+        contacts = getattr(attempt, "peak_contacts", {})
+        for pair, load in attempt.peak_loads.items():
+            beside = f" (contact between the parts: {contacts[pair]:.2f} N)" if pair in contacts else ""
+            lines.append(f"- {pair}: {load:.2f} N{beside}")
     if attempt.seconds:
         lines += ["", "## Wall time", ""] + [f"- {k}: {v:.1f} s" for k, v in attempt.seconds.items()]
     return "\n".join(lines)
