@@ -523,3 +523,16 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
     assert attempt["category"] == "broke" and attempt["stage"] == "strike"
     assert attempt["peak_loads"]["B0-D0"] == {"load": 10.2, "rating": 10.0, "ratio": 1.02, "contact": 3.0}
     assert attempt["predicted"] is None
+
+
+def test_builds_with_the_prediction_are_their_own_cases_and_rows():
+    plain, predicted = SweepCase(**QUICK, seed=3), SweepCase(**QUICK, seed=3, predict=True)
+    assert plain.key != predicted.key and "known+predict" in predicted.key
+    assert plain.folder_name != predicted.folder_name
+    records = [
+        _run("hammer", [_attempt("B+C", True)]),
+        {**_run("hammer", [_attempt("B+C", True)]), "predict": True},
+    ]
+    rows = summarise(records)
+    assert [row["attachments"] for row in rows] == ["known", "known+predict"]
+    assert all(row["paper_outcome"] is not None for row in rows)  # the paper's sequence is known for both

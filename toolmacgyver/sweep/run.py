@@ -179,6 +179,7 @@ def _identity(case: SweepCase) -> dict[str, Any]:
         "attachments": case.attachments,
         "seed": case.seed,
         "max_attempts": case.max_attempts,
+        "predict": case.predict,
     }
 
 

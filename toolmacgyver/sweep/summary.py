@@ -22,7 +22,8 @@ def summarise(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for record in records:
-        groups.setdefault((record["scenario"], record["robot"], record["attachments"]), []).append(record)
+        attachments = record["attachments"] + ("+predict" if record.get("predict") else "")
+        groups.setdefault((record["scenario"], record["robot"], attachments), []).append(record)
     return [_row(key, runs) for key, runs in groups.items()]
 
 
@@ -39,7 +40,8 @@ def _row(key: tuple[str, str, str], runs: list[dict[str, Any]]) -> dict[str, Any
     planning = Counter(p["category"] for r in done for p in r.get("planning", ()))
     broke = [_max_ratio(a) for r in done for a in r["attempts"] if a["category"] == "broke"]
     held = [_max_ratio(a) for r in done for a in r["attempts"] if a["success"]]
-    expected = PAPER_OUTCOMES.get((done[0].get("scenario_name", scenario) if done else scenario, attachments))
+    mode = attachments.removesuffix("+predict")  # the paper's outcome is the same sequence either way
+    expected = PAPER_OUTCOMES.get((done[0].get("scenario_name", scenario) if done else scenario, mode))
     return {
         "scenario": scenario,
         "robot": robot,
