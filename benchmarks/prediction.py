@@ -6,6 +6,10 @@ Run a sweep with the prediction first, then point this at its folder:
     toolmacgyver sweep hammer spoon spatula --robots Panda,Sawyer --seeds 0-19 --predict --out logs/sweep-predict
     python benchmarks/prediction.py logs/sweep-predict
 
+With ``--predict`` the constructions predicted to fail are seldom built, so the matrix has few of them; a
+sweep with ``--predict log`` builds in the ranking's order and logs the predictions, which measures them on
+every construction the ranking alone tries (its first-attempt column is then the ranking's).
+
 Prints, per (scenario, robot): builds, first physical attempt successful, a working tool, median physical
 attempts; then the confusion matrix of every physical attempt (rows: predicted works / fails / nothing said;
 columns: the attempt worked / failed) and the accuracy over attempts something was predicted of; then the

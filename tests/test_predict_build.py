@@ -21,6 +21,28 @@ def test_a_density_that_is_not_a_positive_number_is_refused(density):
         BuildOptions(density=density)
 
 
+@pytest.mark.parametrize(
+    ("given", "mode"), [(True, "order"), (False, "off"), ("log", "log"), ("order", "order")]
+)
+def test_the_prediction_modes(given, mode):
+    assert BuildOptions(predict=given).predict == mode
+
+
+def test_an_unknown_prediction_mode_is_refused():
+    with pytest.raises(InputError, match="predict must be one of off, order, log"):
+        BuildOptions(predict="maybe")
+
+
+def test_logged_predictions_keep_the_ranking_order_and_stand_beside_each_outcome(tmp_path):
+    """``predict="log"``: the spatula is built in the ranking's order (B + D refused at both of D's
+    magnets, then C + D), and each attempt carries what was predicted of it: like poles for the refusals."""
+    report = run_build("spatula", BuildOptions(seed=0, predict="log", out_dir=tmp_path))
+    tried = [(a.construction, a.success) for a in report.attempts]
+    assert tried == [(("B", "D"), False), (("B", "D"), False), (("C", "D"), True)]
+    assert [a.prediction["works"] for a in report.attempts] == [False, False, True]
+    assert all("like poles" in a.prediction["reason"] for a in report.attempts[:2])
+
+
 def test_the_spatula_with_prediction_builds_c_d_first_and_logs_why(tmp_path):
     """The ranking puts B + D first (its magnets' like poles refuse); told the polarities, the prediction
     moves C + D, predicted to lift the leaf with margin, ahead: one physical attempt."""

@@ -527,8 +527,12 @@ def test_a_joint_that_broke_is_recorded_at_its_breaking_load_beside_its_rating(t
 
 def test_builds_with_the_prediction_are_their_own_cases_and_rows():
     plain, predicted = SweepCase(**QUICK, seed=3), SweepCase(**QUICK, seed=3, predict=True)
-    assert plain.key != predicted.key and "known+predict" in predicted.key
-    assert plain.folder_name != predicted.folder_name
+    logged = SweepCase(**QUICK, seed=3, predict="log")
+    assert predicted.predict == "order" and "known+predict/" in predicted.key
+    assert "known+predict-log/" in logged.key
+    assert len({plain.folder_name, predicted.folder_name, logged.folder_name}) == 3
+    with pytest.raises(InputError, match="predict 'maybe' is not one of off, order, log"):
+        SweepCase(**QUICK, seed=3, predict="maybe")
     records = [
         _run("hammer", [_attempt("B+C", True)]),
         {**_run("hammer", [_attempt("B+C", True)]), "predict": True},

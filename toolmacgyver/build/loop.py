@@ -200,15 +200,18 @@ class _Run:
     def order(self, env) -> list:
         """``(rank index, construction)`` in the order to try them: the ranking's; with known attachments,
         configurations of one construction that tie are tried the least turn of the handle first
-        (:func:`~toolmacgyver.build.places.break_ties`). With ``options.predict``, those predicted to work come
-        first (with margin), then the rest, and last those whose magnets repel (like poles), each in that
-        order (:attr:`toolmacgyver.predict.Prediction.priority`)."""
+        (:func:`~toolmacgyver.build.places.break_ties`). With ``options.predict == "order"``, those predicted
+        to work come first (with margin), then the rest, and last those whose magnets repel (like poles), each
+        in that order (:attr:`toolmacgyver.predict.Prediction.priority`); with ``"log"`` they are predicted
+        and the order kept."""
         if self.options.attachments != "known":
             return list(enumerate(self.ranking))
         ordered = break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
-        if not self.options.predict:
+        if self.options.predict == "off":
             return ordered
         self.predict(env, [(i, c) for i, c in ordered if math.isfinite(c.e_const)])
+        if self.options.predict == "log":
+            return ordered
         return sorted(ordered, key=lambda item: self._priority(item[0]))
 
     def predict(self, env, constructions) -> None:

@@ -9,6 +9,8 @@ from typing import Literal
 from ..errors import InputError
 
 AttachmentMode = Literal["known", "unknown"]
+PredictMode = Literal["off", "order", "log"]
+PREDICT_MODES = ("off", "order", "log")
 #: The grip site waits here while the camera looks: above the robot's side of the table, out of view [m],
 #: relative to the table top's centre.
 PARK_OFFSET = (-0.36, 0.0, 0.45)
@@ -38,9 +40,11 @@ class BuildOptions:
         Attempts before giving up; the scenario's ``[build] max_attempts`` when None.
     out_dir : Path
         Where ``attempts.jsonl`` and ``summary.json`` go.
-    predict : bool
-        Predict each construction's outcome before building (:mod:`toolmacgyver.predict`) and try those
-        predicted to work first (known attachments; with unknown ones nothing is predicted yet).
+    predict : "off", "order" or "log" (True is "order", False "off")
+        ``"order"``: predict each construction's outcome before building (:mod:`toolmacgyver.predict`) and try
+        those predicted to work first; ``"log"``: predict and log beside each attempt, but build in the
+        ranking's order (to measure the prediction on the constructions the ranking alone tries). Known
+        attachments; with unknown ones nothing is predicted yet.
     density : float
         [kg/m^3] the parts' density the prediction assumes (the camera does not see mass).
     """
@@ -50,7 +54,7 @@ class BuildOptions:
     seed: int = 0
     max_attempts: int | None = None
     out_dir: Path = Path("logs/build")
-    predict: bool = False
+    predict: PredictMode = "off"
     density: float = 600.0  # toolmacgyver.predict.DEFAULT_DENSITY (not imported here: it loads MuJoCo)
 
     def __post_init__(self) -> None:
@@ -67,6 +71,12 @@ class BuildOptions:
             not isinstance(self.max_attempts, int) or self.max_attempts < 1
         ):
             raise InputError(f"max_attempts must be a positive integer, got {self.max_attempts!r}")
+        mode = {True: "order", False: "off"}[self.predict] if isinstance(self.predict, bool) else self.predict
+        if mode not in PREDICT_MODES:
+            raise InputError(
+                f"predict must be one of {', '.join(PREDICT_MODES)} (or True, False), got {self.predict!r}"
+            )
+        object.__setattr__(self, "predict", mode)
         if (
             isinstance(self.density, bool)
             or not isinstance(self.density, int | float)

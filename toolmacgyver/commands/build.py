@@ -48,9 +48,12 @@ def register(subparsers) -> None:
     )
     parser.add_argument(
         "--predict",
-        action="store_true",
+        nargs="?",
+        const="order",
+        default="off",
+        choices=("order", "log"),
         help="predict each construction in an imagined test before building, and try those predicted to "
-        "work first (known attachments)",
+        "work first (known attachments); `--predict log` predicts and logs but keeps the ranking's order",
     )
     parser.add_argument(
         "--density",

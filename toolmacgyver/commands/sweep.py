@@ -61,8 +61,12 @@ def register(subparsers) -> None:
     parser.add_argument("--record", action="store_true", help="write a rerun recording of every build")
     parser.add_argument(
         "--predict",
-        action="store_true",
-        help="build with the prediction (see `toolmacgyver build --predict`); rows say known+predict",
+        nargs="?",
+        const="order",
+        default="off",
+        choices=("order", "log"),
+        help="build with the prediction (see `toolmacgyver build --predict`); rows say known+predict "
+        "(or known+predict-log)",
     )
     parser.add_argument(
         "--out", type=Path, default=None, help="sweep folder (default: logs/sweep-<time>); reuse it to resume"

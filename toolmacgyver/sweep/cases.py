@@ -41,7 +41,7 @@ class SweepCase:
         The build's attempt budget; the scenario's default when None.
     record : bool
         Write a rerun recording of the build (not part of the case's identity).
-    predict : bool
+    predict : "off", "order" or "log" (True is "order")
         Build with the prediction (:attr:`toolmacgyver.build.BuildOptions.predict`); part of the identity.
     """
 
@@ -51,7 +51,7 @@ class SweepCase:
     seed: int
     max_attempts: int | None = None
     record: bool = False
-    predict: bool = False
+    predict: str = "off"
 
     def __post_init__(self) -> None:
         robots = _robots()
@@ -67,18 +67,21 @@ class SweepCase:
             or self.max_attempts < 1
         ):
             raise InputError(f"max_attempts must be a positive integer, got {self.max_attempts!r}")
+        mode = {True: "order", False: "off"}[self.predict] if isinstance(self.predict, bool) else self.predict
+        if mode not in ("off", "order", "log"):
+            raise InputError(f"predict {self.predict!r} is not one of off, order, log")
+        object.__setattr__(self, "predict", mode)
 
     @property
     def key(self) -> str:
         """The case's identity in ``runs.jsonl``: a finished run with this key is not run again."""
         budget = "" if self.max_attempts is None else f"/max{self.max_attempts}"
-        predicted = "+predict" if self.predict else ""
-        return f"{self.scenario}/{self.robot}/{self.attachments}{predicted}/seed{self.seed}{budget}"
+        return f"{self.scenario}/{self.robot}/{self.attachments}{predict_suffix(self.predict)}/seed{self.seed}{budget}"
 
     @property
     def group(self) -> tuple[str, str, str]:
         """The summary row this case counts in."""
-        return (self.scenario, self.robot, self.attachments + ("+predict" if self.predict else ""))
+        return (self.scenario, self.robot, self.attachments + predict_suffix(self.predict))
 
     @property
     def folder_name(self) -> str:
@@ -93,6 +96,13 @@ class SweepCase:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepCase:
         return cls(**data)
+
+
+def predict_suffix(mode) -> str:
+    """How a sweep row and key name a build's prediction mode: ``""``, ``"+predict"`` or ``"+predict-log"``."""
+    if isinstance(mode, bool) or mode is None:
+        mode = "order" if mode else "off"
+    return {"off": "", "order": "+predict", "log": "+predict-log"}[mode]
 
 
 def scenario_key(scenario: str) -> str:
@@ -152,7 +162,7 @@ def expand(
     *,
     max_attempts: int | None = None,
     record: bool = False,
-    predict: bool = False,
+    predict: str = "off",
 ) -> list[SweepCase]:
     """Every (scenario, robot, attachments, seed), grouped so that each summary row's runs are adjacent."""
     if not scenarios:

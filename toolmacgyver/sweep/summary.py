@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .cases import predict_suffix
 from .outcome import PAPER_OUTCOMES
 
 
@@ -22,7 +23,7 @@ def summarise(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for record in records:
-        attachments = record["attachments"] + ("+predict" if record.get("predict") else "")
+        attachments = record["attachments"] + predict_suffix(record.get("predict", "off"))
         groups.setdefault((record["scenario"], record["robot"], attachments), []).append(record)
     return [_row(key, runs) for key, runs in groups.items()]
 
@@ -40,7 +41,7 @@ def _row(key: tuple[str, str, str], runs: list[dict[str, Any]]) -> dict[str, Any
     planning = Counter(p["category"] for r in done for p in r.get("planning", ()))
     broke = [_max_ratio(a) for r in done for a in r["attempts"] if a["category"] == "broke"]
     held = [_max_ratio(a) for r in done for a in r["attempts"] if a["success"]]
-    mode = attachments.removesuffix("+predict")  # the paper's outcome is the same sequence either way
+    mode = attachments.split("+")[0]  # the paper's outcome is the same sequence with or without prediction
     expected = PAPER_OUTCOMES.get((done[0].get("scenario_name", scenario) if done else scenario, mode))
     return {
         "scenario": scenario,
