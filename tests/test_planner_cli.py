@@ -127,3 +127,27 @@ def test_real_hammer_parts_rank_first_among_real_meshes(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["constructions"][0]["parts"] == ["hammerhandle", "hammerhead"]
     assert data["n_assignments"] == 20
+
+
+def test_rank_lists_a_whole_tool_among_the_parts_as_the_best_substitute(part_files, capsys):
+    """A whole hammer (its handle and head in one cloud) among the parts: the best stand-in as it is."""
+    whole = part_files / "whole.npy"
+    tool = make_tool("hammer")
+    rng = np.random.default_rng(7)
+    np.save(
+        whole, np.vstack([tool.component_points(i, 1500, rng) for i in range(2)]) + np.array([0.0, 0.4, 0.0])
+    )
+    files = [*_files(part_files), str(whole)]
+    assert main(["rank", "--reference", "hammer", "--parts", *files, "--json", "--substitutes", "2"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [s["name"] for s in data["substitutes"]][:1] == ["whole"] and len(data["substitutes"]) == 2
+    assert main(["rank", "--reference", "hammer", "--parts", *files, "--top", "1", "--substitutes", "3"]) == 0
+    text = capsys.readouterr().out
+    assert "substitutes: each part used whole" in text and "whole" in text.split("substitutes:")[1]
+    assert main(["rank", "--reference", "hammer", "--parts", *files, "--json"]) == 0  # none by default
+    assert json.loads(capsys.readouterr().out)["substitutes"] == []
+
+
+def test_rank_refuses_a_negative_substitute_count(part_files, capsys):
+    assert main(["rank", "--reference", "hammer", "--parts", *_files(part_files), "--substitutes", "-1"]) == 2
+    assert "--substitutes must be >= 0, got -1" in capsys.readouterr().err

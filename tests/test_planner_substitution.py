@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from toolmacgyver.errors import InputError
@@ -51,3 +52,40 @@ def test_substitution_bad_input():
         rank_substitutes(HAMMER, {"x": []})
     with pytest.raises(InputError, match="reference has no components"):
         rank_substitutes([], {"x": [HAMMER[0]]})
+
+
+HEAD_PURITY = 0.95  # of the head's points on its own side of the cut
+HANDLE_PURITY = 0.85  # of the handle's: the library hammer's handle runs into the head (7% of it)
+
+
+def test_a_whole_hammer_is_cut_where_its_handle_meets_its_head():
+    from toolmacgyver.planner import split_at_change
+    from toolmacgyver.tools import make_tool
+
+    tool = make_tool("hammer")
+    rng = np.random.default_rng(3)
+    handle, head = (tool.component_points(i, 1500, rng) for i in range(2))
+    first, _ = split_at_change(np.vstack([handle, head]))
+    in_first = {tuple(p) for p in np.round(first, 9)}
+    handle_side = np.mean([tuple(p) in in_first for p in np.round(handle, 9)])
+    head_side = np.mean([tuple(p) in in_first for p in np.round(head, 9)])
+    assert max(handle_side, 1 - handle_side) >= HANDLE_PURITY
+    assert max(head_side, 1 - head_side) >= HEAD_PURITY and (handle_side > 0.5) != (head_side > 0.5)
+
+
+def test_a_bar_of_even_width_is_cut_within_its_middle():
+    from toolmacgyver.planner import split_at_change
+    from toolmacgyver.planner.substitution import SPLIT_MARGIN
+
+    rng = np.random.default_rng(0)
+    bar = rng.uniform(-1.0, 1.0, (3000, 3)) * [0.1, 0.01, 0.01]
+    first, second = split_at_change(bar)
+    assert len(first) + len(second) == len(bar)
+    assert min(len(first), len(second)) >= (SPLIT_MARGIN - 0.05) * len(bar)
+
+
+def test_split_refuses_too_few_points():
+    from toolmacgyver.planner import split_at_change
+
+    with pytest.raises(InputError, match="n >= 8"):
+        split_at_change(np.zeros((5, 3)))

@@ -95,6 +95,14 @@ def register(subparsers) -> None:
         help="for every part file that is a point cloud: " + _args.VIEWPOINT_HELP,
     )
     parser.add_argument("--top", type=int, metavar="K", help="show only the best K constructions")
+    parser.add_argument(
+        "--substitutes",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also list the K parts that best stand in for the tool as they are (tool substitution); each part "
+        "is cut in two and both halves fitted, which about triples the fitting time (default 0: none)",
+    )
     parser.add_argument("--seed", type=_args.seed, default=0, help="seed of sampling and fitting (default 0)")
     parser.add_argument("--json", action="store_true", help="print the ranking as one JSON object")
     parser.add_argument(
@@ -213,7 +221,8 @@ def _attachments(path: Path, part_units: dict[str, str]):
 
 
 def build_ranking(args: argparse.Namespace):
-    """Load the inputs named by ``args`` and rank: returns ``(Ranking, reference description)``."""
+    """Load the inputs named by ``args`` and rank: returns ``(Ranking, reference description, substitutes)``,
+    the last a :class:`~toolmacgyver.planner.SubstitutionRanking` (None with ``--substitutes 0``)."""
     import numpy as np
 
     from .._progress import FitBar
@@ -244,24 +253,43 @@ def build_ranking(args: argparse.Namespace):
         )
     finally:
         fit_bar.close()
-    return ranking, description
+    return ranking, description, _substitutes(args, components, parts, weights)
+
+
+def _substitutes(args: argparse.Namespace, components, parts, weights):
+    """Every part as a whole tool (paper, section IV: substitution), cut into the reference's two components
+    where its width changes (:func:`~toolmacgyver.planner.split_at_change`), ranked by its fit to R."""
+    from ..errors import InputError
+    from ..planner import rank_substitutes, split_at_change
+
+    if args.substitutes < 0:
+        raise InputError(f"--substitutes must be >= 0, got {args.substitutes}")
+    if args.substitutes == 0 or len(components) != 2:
+        return None  # a part is cut in two: substitutes are scored against two-component references
+    candidates = {name: split_at_change(getattr(part, "points", part)) for name, part in parts.items()}
+    return rank_substitutes(components, candidates, weights=weights, rng=args.seed)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..planner.report import format_ranking
+    from ..planner.report import format_ranking, format_substitutes
 
     _args.record_file(args.record)  # before the fits, not after them
-    ranking, description = build_ranking(args)
+    ranking, description, substitutes = build_ranking(args)
     if args.record is not None:
         _record(args, ranking)
+    shown = [] if substitutes is None else list(substitutes)[: args.substitutes]
     if args.json:
         data = ranking.to_dict()
         data["reference_source"] = description
         data["part_files"] = {file.path.stem: str(file.path) for file in args.parts}
+        data["substitutes"] = [s.to_dict(rank=i + 1) for i, s in enumerate(shown)]
         print(json.dumps(data, allow_nan=False))
     else:
         print(f"reference: {description}; parts: {', '.join(ranking.part_names)}")
         print(format_ranking(ranking))
+        if shown:
+            print("\nsubstitutes: each part used whole, cut in two where its width changes")
+            print(format_substitutes(shown))
     return 0
 
 

@@ -30,6 +30,18 @@ def _attachments(ranking: Ranking, construction: Construction) -> str:
     return " ".join(labels) or "-"
 
 
+def format_substitutes(substitutes) -> str:
+    """Substitutes (:class:`~toolmacgyver.planner.Substitute`, best first) as an aligned table: rank, part,
+    score (``λ1 e_scale + λ2 e_shape + λ3 e_ratio``, no e_att: nothing is attached) and its terms."""
+    rows = [("#", "part", "score", "e_shape", "e_scale[m]", "e_ratio")]
+    for i, s in enumerate(substitutes, start=1):
+        rows.append(
+            (str(i), s.name, _number(s.score), _number(s.e_shape), _number(s.e_scale), _number(s.e_ratio))
+        )
+    widths = [max(len(row[k]) for row in rows) for k in range(len(rows[0]))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows)
+
+
 def format_ranking(ranking: Ranking, *, limit: int | None = None) -> str:
     """The ranking as an aligned table: rank, parts, e_const and every term, attachments, P [mm].
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..superquadric import Superquadric, compare_matrix, proportion_scales
@@ -174,3 +175,50 @@ def rank_substitutes(
     return SubstitutionRanking(
         substitutes=tuple(out), weights=weights, reference=tuple(refs), seconds=time.perf_counter() - start
     )
+
+
+#: :func:`split_at_change` keeps at least this fraction of the part's length on each side of the cut (a hammer's
+#: head is a tenth of its length), and
+#: reads the part's width in this many slices along its length.
+SPLIT_MARGIN = 0.05
+SPLIT_SLICES = 40
+
+
+def split_at_change(points: ArrayLike) -> list[np.ndarray]:
+    """A part's cloud (n, 3) [m] as two components, to score it as a whole tool (:func:`rank_substitutes`):
+    cut across its long axis where its width changes, as a handle meets a head, a bowl or a blade.
+
+    The width of each of :data:`SPLIT_SLICES` slices along the long (first principal) axis is the 95th
+    percentile of the points' distance from that axis; the cut is where a width profile of two constant
+    levels fits best (least squares), with at least :data:`SPLIT_MARGIN` of the length on either side. A
+    part of even width (a bar, a block) is cut somewhere in its middle, and scores as two similar halves.
+
+    Raises
+    ------
+    InputError
+        For fewer than 8 points or a cloud that is not (n, 3) and finite.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 8 or not np.isfinite(points).all():
+        raise InputError(f"split_at_change needs (n >= 8, 3) finite points, got shape {points.shape}")
+    centre = points.mean(axis=0)
+    axis = np.linalg.eigh(np.cov((points - centre).T))[1][:, 2]
+    along = (points - centre) @ axis
+    radial = np.linalg.norm((points - centre) - np.outer(along, axis), axis=1)
+    edges = np.linspace(along.min(), along.max(), SPLIT_SLICES + 1)
+    slices = np.clip(np.searchsorted(edges, along, side="right") - 1, 0, SPLIT_SLICES - 1)
+    width = np.array(
+        [
+            np.percentile(radial[slices == k], 95) if np.any(slices == k) else np.nan
+            for k in range(SPLIT_SLICES)
+        ]
+    )
+    filled = ~np.isnan(width)
+    width = np.interp(np.arange(SPLIT_SLICES), np.flatnonzero(filled), width[filled])
+    lo = max(1, int(np.ceil(SPLIT_MARGIN * SPLIT_SLICES)))
+    costs = [
+        float(((width[:k] - width[:k].mean()) ** 2).sum() + ((width[k:] - width[k:].mean()) ** 2).sum())
+        for k in range(lo, SPLIT_SLICES - lo + 1)
+    ]
+    cut = edges[lo + int(np.argmin(costs))]
+    return [points[along < cut], points[along >= cut]]
