@@ -26,6 +26,18 @@ import sys
 from collections import Counter, defaultdict
 from pathlib import Path
 
+#: Attempt outcomes that say whether the built tool works (its test passed, its joint broke, it missed) or
+#: whether its joint can be made (refused: like poles); the others (timeout: the magnets never came
+#: together, unreachable, grasp failed, blocked) are the arm's, which the prediction does not model.
+TOOL_OUTCOMES = ("ok", "broke", "missed", "refused")
+
+
+def accuracy(counts: Counter) -> str:
+    """Right predictions over those that said something, of ``counts`` ((predicted, worked) -> n)."""
+    right = counts[("works", True)] + counts[("fails", False)]
+    said = right + counts[("works", False)] + counts[("fails", True)]
+    return f"{right}/{said} = {100 * right / said:.0f}%" if said else "-"
+
 
 def load(folder: Path) -> list[dict]:
     runs = folder / "runs.jsonl"
@@ -56,6 +68,7 @@ def main() -> None:
         n = len(group)
         print(f"{scenario:10} {robot:7} {n:6d} {first:5d}/{n:<3d} {working:4d}/{n:<3d} {attempts:18g}")
     confusion: Counter = Counter()
+    judged: Counter = Counter()  # the attempts whose outcome says something of the tool itself
     by_scenario: dict[str, Counter] = defaultdict(Counter)
     for run in runs:
         for attempt in run["attempts"]:
@@ -63,17 +76,19 @@ def main() -> None:
             key = ({True: "works", False: "fails", None: "nothing said"}[predicted], bool(attempt["success"]))
             confusion[key] += 1
             by_scenario[run["scenario"]][key] += 1
-    print("\nphysical attempts: predicted (rows) against what happened (columns)")
-    print(f"{'':14} {'worked':>7} {'failed':>7}")
-    for row in ("works", "fails", "nothing said"):
-        print(f"{row:14} {confusion[(row, True)]:7d} {confusion[(row, False)]:7d}")
+            if attempt["category"] in TOOL_OUTCOMES:
+                judged[key] += 1
+    for title, counts in (
+        ("physical attempts", confusion),
+        (f"attempts whose outcome is the tool's ({', '.join(TOOL_OUTCOMES)})", judged),
+    ):
+        print(f"\n{title}: predicted (rows) against what happened (columns)")
+        print(f"{'':14} {'worked':>7} {'failed':>7}")
+        for row in ("works", "fails", "nothing said"):
+            print(f"{row:14} {counts[(row, True)]:7d} {counts[(row, False)]:7d}")
+        print(f"accuracy: {accuracy(counts)}")
 
-    def accuracy(counts: Counter) -> str:
-        right = counts[("works", True)] + counts[("fails", False)]
-        said = right + counts[("works", False)] + counts[("fails", True)]
-        return f"{right}/{said} = {100 * right / said:.0f}%" if said else "-"
-
-    print(f"accuracy over the attempts something was predicted of: {accuracy(confusion)}")
+    print("accuracy per scenario, over all its physical attempts:")
     for scenario, counts in sorted(by_scenario.items()):
         print(f"  {scenario}: {accuracy(counts)}")
     seconds = [float(r["phases"].get("predict", 0.0)) for r in runs]
