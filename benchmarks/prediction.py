@@ -7,7 +7,7 @@ Run a sweep with the prediction first, then point this at its folder:
     python benchmarks/prediction.py logs/sweep-predict
 
 With ``--predict`` the constructions predicted to fail are seldom built, so the matrix has few of them; a
-sweep with ``--predict log`` builds in the ranking's order and logs the predictions, which measures them on
+sweep with ``--predict-log`` builds in the ranking's order and logs the predictions, which measures them on
 every construction the ranking alone tries (its first-attempt column is then the ranking's).
 
 Prints, per (scenario, robot): builds, first physical attempt successful, a working tool, median physical

@@ -232,3 +232,19 @@ def test_a_build_refuses_a_density_that_is_not_positive_in_one_line(tmp_path, de
     assert done.returncode == 2
     (line,) = done.stderr.strip().splitlines()
     assert "density must be a positive number [kg/m^3]" in line and "Traceback" not in line, line
+
+
+@pytest.mark.parametrize("command", [["build", "hammer"], ["sweep", "hammer"]])
+def test_the_prediction_flags_take_no_value_and_exclude_each_other(command, capsys):
+    from toolmacgyver.cli import build_parser
+
+    parser = build_parser()
+    verb, scenario = command
+    assert (
+        parser.parse_args([verb, "--predict", scenario]).predict == "order"
+    )  # the scenario stays positional
+    assert parser.parse_args([verb, "--predict-log", scenario]).predict == "log"
+    assert parser.parse_args([verb, scenario]).predict == "off"
+    with pytest.raises(SystemExit) as stop:
+        parser.parse_args([verb, scenario, "--predict", "--predict-log"])
+    assert stop.value.code == 2 and "not allowed with argument" in capsys.readouterr().err

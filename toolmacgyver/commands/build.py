@@ -46,14 +46,22 @@ def register(subparsers) -> None:
         default=None,
         help="output folder (default: logs/<scenario>-<robot>-<attachments>-<time>)",
     )
-    parser.add_argument(
+    predict = parser.add_mutually_exclusive_group()
+    predict.add_argument(
         "--predict",
-        nargs="?",
+        dest="predict",
+        action="store_const",
         const="order",
         default="off",
-        choices=("order", "log"),
         help="predict each construction in an imagined test before building, and try those predicted to "
-        "work first (known attachments); `--predict log` predicts and logs but keeps the ranking's order",
+        "work first (known attachments)",
+    )
+    predict.add_argument(
+        "--predict-log",
+        dest="predict",
+        action="store_const",
+        const="log",
+        help="predict and log each construction's prediction, but build in the ranking's order",
     )
     parser.add_argument(
         "--density",
