@@ -26,6 +26,8 @@ import sys
 from collections import Counter, defaultdict
 from pathlib import Path
 
+from toolmacgyver.sweep.cases import predict_suffix
+
 #: Attempt outcomes that say whether the built tool works (its test passed, its joint broke, it missed) or
 #: whether its joint can be made (refused: like poles); the others (timeout: the magnets never came
 #: together, unreachable, grasp failed, blocked) are the arm's, which the prediction does not model.
@@ -55,18 +57,22 @@ def main() -> None:
     runs = load(args.folder)
     if not runs:
         sys.exit(f"{args.folder}: no finished builds")
-    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
-    for run in runs:
-        groups[(run["scenario"], run["robot"])].append(run)
+    groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
+    for run in runs:  # records from before the mode was recorded are --predict ones
+        mode = run["attachments"] + predict_suffix(run.get("predict", "order"))
+        groups[(run["scenario"], run["robot"], mode)].append(run)
     print(
-        f"{'scenario':10} {'robot':7} {'builds':>6} {'first ok':>9} {'working':>8} {'attempts (median)':>18}"
+        f"{'scenario':10} {'robot':7} {'mode':18} {'builds':>6} {'first ok':>9} {'working':>8} "
+        f"{'attempts (median)':>18}"
     )
-    for (scenario, robot), group in sorted(groups.items()):
+    for (scenario, robot, mode), group in sorted(groups.items()):
         first = sum(r["first_success"] == 1 for r in group)
         working = sum(bool(r["success"]) for r in group)
         attempts = statistics.median(r["n_attempts"] for r in group)
         n = len(group)
-        print(f"{scenario:10} {robot:7} {n:6d} {first:5d}/{n:<3d} {working:4d}/{n:<3d} {attempts:18g}")
+        print(
+            f"{scenario:10} {robot:7} {mode:18} {n:6d} {first:5d}/{n:<3d} {working:4d}/{n:<3d} {attempts:18g}"
+        )
     confusion: Counter = Counter()
     judged: Counter = Counter()  # the attempts whose outcome says something of the tool itself
     by_scenario: dict[str, Counter] = defaultdict(Counter)

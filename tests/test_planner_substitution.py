@@ -73,15 +73,17 @@ def test_a_whole_hammer_is_cut_where_its_handle_meets_its_head():
     assert max(head_side, 1 - head_side) >= HEAD_PURITY and (handle_side > 0.5) != (head_side > 0.5)
 
 
-def test_a_bar_of_even_width_is_cut_within_its_middle():
+def test_a_bar_of_even_width_is_cut_no_nearer_an_end_than_the_margin():
     from toolmacgyver.planner import split_at_change
-    from toolmacgyver.planner.substitution import SPLIT_MARGIN
+    from toolmacgyver.planner.substitution import SPLIT_MARGIN, SPLIT_SLICES
 
     rng = np.random.default_rng(0)
     bar = rng.uniform(-1.0, 1.0, (3000, 3)) * [0.1, 0.01, 0.01]
     first, second = split_at_change(bar)
     assert len(first) + len(second) == len(bar)
-    assert min(len(first), len(second)) >= (SPLIT_MARGIN - 0.05) * len(bar)
+    # never closer to an end than the margin allows (less a slice's worth of sampling noise)
+    assert min(len(first), len(second)) >= (SPLIT_MARGIN - 1.0 / SPLIT_SLICES) * len(bar)
+    assert max(len(first), len(second)) < len(bar)
 
 
 def test_split_refuses_too_few_points():

@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from toolmacgyver.build import BuildOptions
 from toolmacgyver.errors import InputError
 from toolmacgyver.planner import Attachment
 from toolmacgyver.predict import DEFAULT_DENSITY, imagine, predict
@@ -23,6 +24,7 @@ POINT_SPACING = 0.0015  # m between sampled surface points
 VOLUME_RTOL = 0.1  # the columns' volume against the true solid's
 MATED_TOL = 1e-9  # m
 LOAD_RTOL = 1e-9
+CUP_RTOL = 0.25  # a dish's imagined cup volume against its true one: the outline's cells are coarse at 5 mm
 
 
 def _box_cloud(centre, half, spacing=POINT_SPACING) -> np.ndarray:
@@ -153,7 +155,7 @@ def test_the_imagined_blow_loads_the_joint_whatever_its_rating_and_breaks_a_weak
     strong = predict(get_task("strike"), fixture, _construction("BC"), *_hammer_scene(1000.0))
     assert weak.works is False and weak.margin["ratio"] > 1.0 and "breaks" in weak.reason
     assert strong.margin["ratio"] < 1.0 and "breaks" not in strong.reason
-    assert weak.margin["load"] == pytest.approx(strong.margin["load"], rel=1e-6)
+    assert weak.margin["load"] == pytest.approx(strong.margin["load"], rel=LOAD_RTOL)
     assert weak.margin["lever"] == pytest.approx(0.02, abs=COLUMN_CELL)  # aimed mid-face, 2 cm from the joint
 
 
@@ -179,7 +181,7 @@ def test_a_dish_holds_its_inner_volume_and_a_board_none():
     radius, depth = 0.03, 0.015
     volume, _ = cup_volume(*columns(_dish_cloud(radius, depth, 0.006)))
     expected = math.pi * radius**2 * (depth - 0.002)
-    assert volume == pytest.approx(expected, rel=0.25)  # the outline's cells are coarse at 5 mm
+    assert volume == pytest.approx(expected, rel=CUP_RTOL)
     board, _ = cup_volume(*columns(_box_cloud(*_on_table(0.0, 0.0, (0.04, 0.05, 0.004)))))
     assert board == 0.0
 
@@ -240,6 +242,46 @@ def test_the_build_moves_only_confident_predictions(works, margin, priority):
 
 
 def test_the_build_assumes_the_prediction_default_density():
-    from toolmacgyver.build import BuildOptions
-
     assert BuildOptions().density == DEFAULT_DENSITY
+
+
+@pytest.mark.parametrize("density", [0.0, -600.0, float("nan"), float("inf"), True])
+def test_a_density_that_is_not_a_positive_number_is_refused(density):
+    with pytest.raises(InputError, match="density must be a positive number"):
+        BuildOptions(density=density)
+
+
+@pytest.mark.parametrize(
+    ("given", "mode"), [(True, "order"), (False, "off"), ("log", "log"), ("order", "order")]
+)
+def test_the_prediction_modes(given, mode):
+    assert BuildOptions(predict=given).predict == mode
+
+
+def test_an_unknown_prediction_mode_is_refused():
+    with pytest.raises(InputError, match="predict must be one of off, order, log"):
+        BuildOptions(predict="maybe")
+
+
+def test_the_prediction_needs_known_attachments():
+    from toolmacgyver.sweep import SweepCase
+
+    with pytest.raises(InputError, match="the prediction needs known attachments"):
+        BuildOptions(attachments="unknown", predict=True)
+    with pytest.raises(InputError, match="--predict needs known attachments"):
+        SweepCase(scenario="hammer", robot="Panda", attachments="unknown", seed=0, predict="log")
+
+
+def test_the_build_tries_confident_predictions_first_and_like_poles_last_but_before_no_magnets():
+    from toolmacgyver.build.loop import by_prediction
+    from toolmacgyver.predict import Prediction
+
+    ranked = [SimpleNamespace(e_const=e) for e in (1.0, 2.0, 3.0, 4.0, math.inf)]
+    predictions = {
+        0: Prediction(False, {"like_poles": True}),
+        1: Prediction(False, {"ratio": 1.4}),
+        2: Prediction(True, {"ratio": 0.3}),
+        3: Prediction(None),
+    }
+    order = [i for i, _ in by_prediction(list(enumerate(ranked)), predictions)]
+    assert order == [2, 1, 3, 0, 4]

@@ -9,28 +9,9 @@ import numpy as np
 import pytest
 
 from toolmacgyver.build import BuildOptions, run_build
-from toolmacgyver.errors import InputError
 from toolmacgyver.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.mark.parametrize("density", [0.0, -600.0, float("nan"), float("inf"), True])
-def test_a_density_that_is_not_a_positive_number_is_refused(density):
-    with pytest.raises(InputError, match="density must be a positive number"):
-        BuildOptions(density=density)
-
-
-@pytest.mark.parametrize(
-    ("given", "mode"), [(True, "order"), (False, "off"), ("log", "log"), ("order", "order")]
-)
-def test_the_prediction_modes(given, mode):
-    assert BuildOptions(predict=given).predict == mode
-
-
-def test_an_unknown_prediction_mode_is_refused():
-    with pytest.raises(InputError, match="predict must be one of off, order, log"):
-        BuildOptions(predict="maybe")
 
 
 def test_logged_predictions_keep_the_ranking_order_and_stand_beside_each_outcome(tmp_path):

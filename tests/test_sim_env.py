@@ -396,3 +396,17 @@ def test_spatula_perception_finds_the_thin_blade():
         assert gone.missing == ("D",) and not gone.ok
     finally:
         env.close()
+
+
+def test_the_prediction_imports_neither_robosuite_nor_rerun():
+    """It runs on a real robot's clouds: MuJoCo for its private models, but not the simulation layer."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, toolmacgyver.predict, toolmacgyver.physics, toolmacgyver.tasks.hammer.predict, "
+        "toolmacgyver.tasks.spoon.predict, toolmacgyver.tasks.spatula.predict, toolmacgyver.tasks.hammer.geometry; "
+        "print(any(m in sys.modules for m in ('robosuite', 'rerun', 'toolmacgyver.sim')))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False"

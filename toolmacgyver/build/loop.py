@@ -129,8 +129,10 @@ class _Run:
         self.planning: list[Attempt] = []
         #: Unknown attachments: part -> [(point, axis)] of the magnets found (engaged or repelled) so far.
         self.found: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-        #: With ``options.predict``: rank index -> the construction's Prediction, before anything is built.
+        #: With ``options.predict``: rank index -> the construction's Prediction, before anything is built,
+        #: and the rank indices in the order the build tries them.
         self.predictions: dict[int, Any] = {}
+        self.predicted_order: list[int] = []
 
     def lap(self, stage: str, *, parts: tuple[tuple[str, float], ...] = ()) -> None:
         """Time ``stage`` since the last lap, and report it (but the whole loop's) as its ``parts``, each
@@ -206,35 +208,45 @@ class _Run:
         and the order kept."""
         if self.options.attachments != "known":
             return list(enumerate(self.ranking))
+        if self.options.predict != "off":
+            self.predict(env)
         ordered = break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
-        if self.options.predict == "off":
-            return ordered
-        self.predict(env, [(i, c) for i, c in ordered if math.isfinite(c.e_const)])
-        if self.options.predict == "log":
-            return ordered
-        return sorted(ordered, key=lambda item: self._priority(item[0]))
+        if self.options.predict == "order":
+            ordered = by_prediction(ordered, self.predictions)
+        if self.options.predict != "off":
+            self.predicted_order = [i for i, c in ordered if i in self.predictions]
+            if self.hooks.on_prediction is not None:
+                self.hooks.on_prediction(
+                    [(i, self.ranking[i], self.predictions[i]) for i in self.predicted_order]
+                )
+        return ordered
 
-    def predict(self, env, constructions) -> None:
-        """Predict every one of ``constructions`` ((rank index, construction)) from what was perceived and
-        the told magnets (:func:`toolmacgyver.predict.predict`), before any attempt moves the parts."""
+    def predict(self, env) -> None:
+        """Predict every construction with magnets on both parts from what was perceived and the told
+        magnets (:func:`toolmacgyver.predict.predict`), before any attempt moves the parts."""
         from ..predict import predict
         from ..tasks import get_task
         from .scene import known_attachments
 
         task, told = get_task(self.spec.task), known_attachments(env)
-        for index, construction in constructions:
-            self.predictions[index] = predict(
-                task, self.spec.fixture, construction, self.seen.clouds, told, density=self.options.density
-            )
+        for index, construction in enumerate(self.ranking):
+            if math.isfinite(construction.e_const):
+                self.predictions[index] = predict(
+                    task,
+                    self.spec.fixture,
+                    construction,
+                    self.seen.clouds,
+                    told,
+                    density=self.options.density,
+                )
         self.lap("predict")
-        if self.hooks.on_prediction is not None:
-            self.hooks.on_prediction([(i, c, self.predictions[i]) for i, c in constructions])
 
     def prediction_rows(self) -> list[dict[str, Any]]:
-        """The predictions as records: ``rank`` (1-based), ``parts``, ``magnets`` and the prediction."""
+        """The predictions as records, in the order the build tries them: ``rank`` (1-based), ``parts``,
+        ``magnets`` and the prediction."""
         rows = []
-        for index, prediction in self.predictions.items():
-            construction = self.ranking[index]
+        for index in self.predicted_order:
+            construction, prediction = self.ranking[index], self.predictions[index]
             rows.append(
                 {
                     "rank": index + 1,
@@ -244,10 +256,6 @@ class _Run:
                 }
             )
         return rows
-
-    def _priority(self, rank_index: int) -> int:
-        prediction = self.predictions.get(rank_index)
-        return 1 if prediction is None else prediction.priority
 
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,
@@ -297,6 +305,19 @@ class _Run:
                 # The joint these parts' magnets make was built and failed the task for the tool's own
                 # reason; another place of the same parts would need another magnet on each of them.
                 break
+
+
+def by_prediction(ordered: list[tuple[int, Any]], predictions: dict[int, Any]) -> list[tuple[int, Any]]:
+    """``ordered`` ((rank index, construction)) sorted by their predictions' priority
+    (:attr:`toolmacgyver.predict.Prediction.priority`; 1 for one not predicted), stably, with every
+    construction of finite e_const before those of infinite (the loop stops at the first of those: a part
+    without magnets has nothing to attach)."""
+
+    def key(item: tuple[int, Any]) -> tuple[bool, int]:
+        prediction = predictions.get(item[0])
+        return (not math.isfinite(item[1].e_const), 1 if prediction is None else prediction.priority)
+
+    return sorted(ordered, key=key)
 
 
 def _check_robot_supported(spec, robot: str) -> None:

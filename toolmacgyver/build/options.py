@@ -77,6 +77,11 @@ class BuildOptions:
                 f"predict must be one of {', '.join(PREDICT_MODES)} (or True, False), got {self.predict!r}"
             )
         object.__setattr__(self, "predict", mode)
+        if mode != "off" and self.attachments == "unknown":
+            raise InputError(
+                "the prediction needs known attachments (with unknown ones no rating or polarity is told to "
+                "predict with); use --attachments known, or drop --predict"
+            )
         if (
             isinstance(self.density, bool)
             or not isinstance(self.density, int | float)

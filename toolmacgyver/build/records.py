@@ -89,7 +89,8 @@ class BuildReport:
     interrupted: bool = False
     """The run was stopped (Ctrl-C, SIGTERM) before it ended; the report holds what had finished."""
     predictions: list[dict[str, Any]] = field(default_factory=list)
-    """With ``--predict``: each construction predicted, in the order tried (rank, parts, prediction)."""
+    """With ``--predict``: each construction predicted, in the order the build tries them (rank, parts,
+    magnets, prediction)."""
 
     @property
     def success(self) -> bool:

@@ -22,12 +22,11 @@ def _margin(margin: dict) -> str:
 
 
 def format_predictions(rows) -> str:
-    """``rows`` ((rank index, construction, Prediction), in the order they will be tried) as an aligned
-    table: the order, the paper's rank, parts and magnets, e_const, the prediction, its margin and why."""
+    """``rows`` ((rank index, construction, Prediction), in the order the build tries them) as an aligned
+    table: that order, the paper's rank, parts and magnets, e_const, the prediction, its margin and why."""
     header = ("try", "rank", "parts", "magnets", "e_const", "predicted", "margin", "why")
     table = [header]
-    ordered = sorted(rows, key=lambda row: row[2].priority)  # stable: the ranking's order within
-    for k, (index, construction, prediction) in enumerate(ordered, start=1):
+    for k, (index, construction, prediction) in enumerate(rows, start=1):
         magnets = " ".join(
             "/".join("-" if a is None else str(a) for a in joint.attachments)
             for joint in construction.plans[0].joints

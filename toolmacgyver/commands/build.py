@@ -144,7 +144,9 @@ def run(args: argparse.Namespace) -> int:
     def show_predictions(rows) -> None:
         if not quiet:
             say(
-                "predicted (the order tried: those predicted to work with margin, the ranking's, like poles last):"
+                "predicted, in the order tried (those predicted to work with margin, the rest, like poles last):"
+                if options.predict == "order"
+                else "predicted, in the order tried (the ranking's):"
             )
             say(format_predictions(rows))
 

@@ -4,8 +4,8 @@ The reference is a library tool name (its ground-truth component labels) or a me
 ``--components`` parts, grasp part first). Each part file (PLY/STL/OBJ/... point cloud or mesh) is one
 candidate part named by its file stem. A file may carry its own unit (``b.ply:cm``, ``b.ply:auto``), which
 overrides ``--units`` (and, for the reference, ``--reference-units``) for that file. :func:`build_ranking`
-does the work and returns the :class:`~toolmacgyver.planner.Ranking`, so other commands (a recording, the
-build loop) can reuse it.
+does the work and returns the :class:`~toolmacgyver.planner.Ranking` (with the description of the reference
+and, with ``--substitutes``, the parts ranked as whole tools), so other commands can reuse it.
 """
 
 from __future__ import annotations
@@ -259,20 +259,20 @@ def build_ranking(args: argparse.Namespace):
 def _substitutes(args: argparse.Namespace, components, parts, weights):
     """Every part as a whole tool (paper, section IV: substitution), cut into the reference's two components
     where its width changes (:func:`~toolmacgyver.planner.split_at_change`), ranked by its fit to R."""
-    from ..errors import InputError
     from ..planner import rank_substitutes, split_at_change
 
-    if args.substitutes < 0:
-        raise InputError(f"--substitutes must be >= 0, got {args.substitutes}")
-    if args.substitutes == 0 or len(components) != 2:
+    if args.substitutes <= 0 or len(components) != 2:
         return None  # a part is cut in two: substitutes are scored against two-component references
     candidates = {name: split_at_change(getattr(part, "points", part)) for name, part in parts.items()}
     return rank_substitutes(components, candidates, weights=weights, rng=args.seed)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..errors import InputError
     from ..planner.report import format_ranking, format_substitutes
 
+    if args.substitutes < 0:  # before the fits, not after them
+        raise InputError(f"--substitutes must be >= 0, got {args.substitutes}")
     _args.record_file(args.record)  # before the fits, not after them
     ranking, description, substitutes = build_ranking(args)
     if args.record is not None:

@@ -191,7 +191,7 @@ def split_at_change(points: ArrayLike) -> list[np.ndarray]:
     The width of each of :data:`SPLIT_SLICES` slices along the long (first principal) axis is the 95th
     percentile of the points' distance from that axis; the cut is where a width profile of two constant
     levels fits best (least squares), with at least :data:`SPLIT_MARGIN` of the length on either side. A
-    part of even width (a bar, a block) is cut somewhere in its middle, and scores as two similar halves.
+    part of even width (a bar, a block) is cut where its noise says, and scores as two similar pieces.
 
     Raises
     ------

@@ -9,7 +9,7 @@ it in a private physics model, so the construction most likely to work is built 
   margin it expects (peak joint load / rating, beans held, ...) and why.
 
 Nothing here reads the scenario's parts or the main simulation: what the camera cannot see (a part's mass
-distribution, its true shape behind the view) cannot change a prediction. Imports numpy, trimesh and mujoco
+distribution, its true shape behind the view) cannot change a prediction. Imports numpy, scipy and mujoco
 only (not robosuite), so it runs on a real robot's clouds too.
 """
 

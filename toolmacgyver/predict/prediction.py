@@ -9,9 +9,9 @@ from typing import Any
 from .tool import DEFAULT_DENSITY, imagine
 
 #: A prediction of success is trusted to reorder the ranking only with this much margin (peak joint load at
-#: most this fraction of the rating): the imagined blow's peak loads differ from the real ones by up to a
-#: third (hammer, B + C: 14.4 N imagined where the real joint lets go at 13.5 N; C + B: 9.7 N imagined, and
-#: the real magnets never engaged), the margin the issue asks of a holding joint is 0.7.
+#: most this fraction of the rating), the margin asked of a holding joint: the imagined blow's peak loads
+#: differ from the real ones by a half and more (the hammer scene: B + C 14.5-20.6 N imagined where the real
+#: joint lets go at 13.5 N, B + D 9.6-14.5 N where the real one holds at 6 N).
 CONFIDENT_RATIO = 0.7
 
 

@@ -81,7 +81,8 @@ def build_scene(
     fixture_xml: str = "",
 ) -> ImaginedScene:
     """The imagined ``tool`` moved by ``rotation`` (3, 3) and ``translation`` (3,) [m] (a point ``x`` of the
-    assembled tool goes to ``rotation @ x + translation``), held rigidly at its grip by the hand, beside
+    assembled tool goes to ``rotation @ x + translation``), held at its grip by the hand (the handle is part
+    of the hand's body, which a stiff drive moves: :meth:`ImaginedScene.move_hand`), beside
     ``fixture_xml`` (MJCF bodies for the worldbody; the table's top is z = 0).
 
     Each part is its :func:`~toolmacgyver.predict.tool.columns` boxes at the tool's density, and the weld is

@@ -20,6 +20,7 @@ import numpy as np
 
 from .. import rotations
 from ..errors import InputError
+from ..physics import pull_off_load
 
 #: Density [kg/m^3] assumed for a part whose material is not known: dry softwood (pine 400-600). The camera
 #: sees shape, not mass; a robot that knows its parts' materials passes their densities.
@@ -29,6 +30,8 @@ COLUMN_CELL = 0.005
 #: The arm holds a handle this far [m] in from its free end (the end away from the joint) for a test, as
 #: :func:`toolmacgyver.control.primitives.pick_tool` does.
 GRIP_INSET = 0.03
+#: [m/s^2]
+GRAVITY = 9.81
 
 
 @dataclass(frozen=True)
@@ -215,9 +218,6 @@ def _unit(vector) -> np.ndarray:
     return vector / np.linalg.norm(vector)
 
 
-GRAVITY = 9.81
-
-
 def static_joint_load(
     tool: ImaginedTool, payload: float = 0.0, payload_at: np.ndarray | None = None
 ) -> float:
@@ -225,8 +225,6 @@ def static_joint_load(
     holds the assembled tool still as it was built (the head as it lay), carrying ``payload`` [kg] at
     ``payload_at`` (3,) [m] on the head (default: the head's centre): the joint bears the weight of the head
     and its load, and the moment of that weight about the joint."""
-    from ..physics import pull_off_load
-
     centres, halves = tool.solids[tool.head]
     volumes = 8.0 * np.prod(halves, axis=1)
     head_mass = tool.mass(tool.head)

@@ -71,6 +71,8 @@ class SweepCase:
         if mode not in ("off", "order", "log"):
             raise InputError(f"predict {self.predict!r} is not one of off, order, log")
         object.__setattr__(self, "predict", mode)
+        if mode != "off" and self.attachments == "unknown":
+            raise InputError("--predict needs known attachments; sweep --attachments known with it")
 
     @property
     def key(self) -> str:

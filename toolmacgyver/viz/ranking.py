@@ -129,7 +129,7 @@ def ranking_markdown(ranking, *, limit: int = TABLE_ROWS) -> str:
 
 def log_predictions(stream: rr.RecordingStream, rows) -> None:
     """Log a build's predictions (``--predict``; ``rows``: (rank index, construction, Prediction) in the order
-    they will be tried) as the ``ranking/predicted`` table."""
+    the build tries them) as the ``ranking/predicted`` table."""
     from ..build.report import format_predictions
 
     text = "# Predicted, in the order tried\n\n```\n" + format_predictions(rows) + "\n```"

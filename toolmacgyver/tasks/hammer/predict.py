@@ -8,14 +8,14 @@ friction. The magnet weld's pull-off load is measured as in the main simulation,
 
 The hand is the arm's apparent mass on a stiff drive (:data:`toolmacgyver.predict.scene.HAND_MASS`,
 ``HAND_STIFFNESS``): a rigid hand, or a mocap one, loaded every imagined joint with 100-200 N. From 1 to 4 kg
-and 1000 to 4000 N/m the outcomes below are the same (B + C 12.6-21.8 N, B + D 10.2-15.2 N, seed 9 25-33 N).
+and 1000 to 4000 N/m the outcomes below are the same (B + C 13.5-23.4 N, B + D 9.6-14.6 N, seed 9 24-29 N).
 
-What it gets wrong (the hammer scene, Panda, seeds 0-2 and 9): B + C's imagined joint peaks at 13.6-16.3 N
-(the real one lets go at 13.5 N), but B + D's at 10.4-12.6 N (31 N at seed 9), where the real one holds at
+What it gets wrong (the hammer scene, Panda, seeds 0-2 and 9): B + C's imagined joint peaks at 14.5-20.6 N
+(the real one lets go at 13.5 N), but B + D's at 9.6-14.5 N (27 N at seed 9), where the real one holds at
 6 N: in the real blow D's lip bears on the handle (up to 26 N of contact at its tip), and the perceived lip
 stands 2.2-4.4 mm off the handle's side where the real one stands 0.5 mm off (the camera sees little of
 the notch between the lip and the block), so the imagined head turns further on its weld before the lip
-bears. Both are predicted to break, so the build does not move either
+bears. B + D is predicted to break, or to hold without margin (9.6 N of 10 N), so the build does not move it
 (:attr:`toolmacgyver.predict.Prediction.priority`): the hammer is built in the ranking's order.
 """
 
@@ -77,8 +77,12 @@ def predict_strike(tool, nail) -> Prediction:
     slide = model.joint("nail_slide")
     qpos = int(slide.qposadr[0])
     velocity = np.array([0.0, 0.0, -STRIKE_SPEED])
-    dof = int(model.body_dofadr[scene.bodies[tool.head]])
-    data.qvel[dof : dof + 3] = velocity  # the hand is at the blow's speed already, and so is the tool
+    for body in (
+        scene.hand,
+        scene.bodies[tool.head],
+    ):  # the hand is at the blow's speed already, and the tool
+        dof = int(model.body_dofadr[body])
+        data.qvel[dof : dof + 3] = velocity
     travel = START_GAP + STRIKE_DEPTH
     steps = int(np.ceil(travel / (STRIKE_SPEED * model.opt.timestep)))
     hold = int(np.ceil(STRIKE_HOLD / model.opt.timestep))
