@@ -1,10 +1,11 @@
 """Prediction quality over a sweep built with ``--predict``: predicted against actual outcome per attempt,
 the first physical attempt's success per tool and robot, and the seconds of prediction per build.
 
-Run a sweep with the prediction first, then point this at its folder:
+Run a sweep with the prediction first, then point this at its folder (or several):
 
     toolmacgyver sweep hammer spoon spatula --robots Panda,Sawyer --seeds 0-19 --predict --out logs/sweep-predict
-    python benchmarks/prediction.py logs/sweep-predict
+    toolmacgyver sweep hammer spoon spatula --robots Panda,Sawyer --seeds 0-19 --predict-log --out logs/sweep-log
+    python benchmarks/prediction.py logs/sweep-predict logs/sweep-log --markdown
 
 With ``--predict`` the constructions predicted to fail are seldom built, so the matrix has few of them; a
 sweep with ``--predict-log`` builds in the ranking's order and logs the predictions, which measures them on
@@ -41,6 +42,37 @@ def accuracy(counts: Counter) -> str:
     return f"{right}/{said} = {100 * right / said:.0f}%" if said else "-"
 
 
+#: Physical attempts in the paper's account (section VI), known attachments.
+PAPER_ATTEMPTS = {"hammer": 2, "spoon": 1, "spatula": 2}
+
+
+def markdown(groups) -> str:
+    """Per (scenario, robot): the paper's attempts, then for the ranking alone and with the prediction the
+    first physical attempt's success, a working tool and the median attempts."""
+    lines = [
+        "| tool | robot | paper: attempts | ranking only: first attempt works / working tool / attempts (median) "
+        "| with prediction: first attempt works / working tool / attempts (median) |",
+        "|---|---|---|---|---|",
+    ]
+    for scenario, robot in sorted({(s, r) for s, r, _ in groups}):
+        cells = []
+        for modes in (("known", "known+predict-log"), ("known+predict",)):
+            group = [run for mode in modes for run in groups.get((scenario, robot, mode), [])]
+            if not group:
+                cells.append("-")
+                continue
+            n = len(group)
+            first = sum(r["first_success"] == 1 for r in group)
+            working = sum(bool(r["success"]) for r in group)
+            cells.append(
+                f"{first}/{n} / {working}/{n} / {statistics.median(r['n_attempts'] for r in group):g}"
+            )
+        lines.append(
+            f"| {scenario} | {robot} | {PAPER_ATTEMPTS.get(scenario, '-')} | {cells[0]} | {cells[1]} |"
+        )
+    return "\n".join(lines)
+
+
 def load(folder: Path) -> list[dict]:
     runs = folder / "runs.jsonl"
     if not runs.is_file():
@@ -52,11 +84,17 @@ def load(folder: Path) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", type=Path, help="a sweep folder (holds runs.jsonl)")
+    parser.add_argument("folders", type=Path, nargs="+", help="sweep folders (each holds runs.jsonl)")
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="also print the paper / ranking only / with prediction table (runs of --predict-log or without "
+        "the prediction are the ranking's) as markdown",
+    )
     args = parser.parse_args()
-    runs = load(args.folder)
+    runs = [run for folder in args.folders for run in load(folder)]
     if not runs:
-        sys.exit(f"{args.folder}: no finished builds")
+        sys.exit(f"{', '.join(map(str, args.folders))}: no finished builds")
     groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
     for run in runs:  # records from before the mode was recorded are --predict ones
         mode = run["attachments"] + predict_suffix(run.get("predict", "order"))
@@ -97,7 +135,10 @@ def main() -> None:
     print("accuracy per scenario, over all its physical attempts:")
     for scenario, counts in sorted(by_scenario.items()):
         print(f"  {scenario}: {accuracy(counts)}")
-    seconds = [float(r["phases"].get("predict", 0.0)) for r in runs]
+    if args.markdown:
+        print()
+        print(markdown(groups))
+    seconds = [float(r["phases"].get("predict", 0.0)) for r in runs if r.get("predict", "order") != "off"]
     print(
         f"\nprediction per build: median {statistics.median(seconds):.2f} s, largest {max(seconds):.2f} s "
         f"({len(seconds)} builds)"
