@@ -14,12 +14,25 @@ from toolmacgyver.scenario import load_scenario
 pytestmark = pytest.mark.slow
 
 
-def test_logged_predictions_keep_the_ranking_order_and_stand_beside_each_outcome(tmp_path):
-    """``predict="log"``: the spatula is built in the ranking's order (B + D refused at both of D's
-    magnets, then C + D), and each attempt carries what was predicted of it: like poles for the refusals."""
+def test_logged_predictions_keep_the_ranking_order_and_stand_beside_each_outcome(tmp_path, monkeypatch):
+    """``predict="log"``: the spatula is tried in the ranking's order (B + D at both of D's magnets, then
+    C + D), and each attempt carries what was predicted of it: like poles for B + D. The perception, ranking
+    and predictions are real; the attempts are stood in for (the real ones are the sweeps'), each failing
+    but C + D's."""
+    from toolmacgyver.build import loop
+    from toolmacgyver.build.records import Attempt
+
+    def attempt(env, spec, candidate, *, seed, index, grasp, on_stage=None):
+        c = candidate.construction
+        won = tuple(c.parts) == ("C", "D")
+        return Attempt.of(c, candidate.rank, candidate.plan, index, success=won, reason="ok" if won else "-")
+
+    monkeypatch.setattr(loop, "run_attempt", attempt)
+    monkeypatch.setattr(loop, "plan_attempt", lambda *args, **kwargs: (None, None))
     report = run_build("spatula", BuildOptions(seed=0, predict="log", out_dir=tmp_path))
-    tried = [(a.construction, a.success) for a in report.attempts]
-    assert tried == [(("B", "D"), False), (("B", "D"), False), (("C", "D"), True)]
+    # the ranking's order (its two tied B + D configurations the least turn of the handle first)
+    assert sorted(a.rank for a in report.attempts[:2]) == [0, 1] and report.attempts[2].rank > 1
+    assert [a.construction for a in report.attempts] == [("B", "D"), ("B", "D"), ("C", "D")]
     assert [a.prediction["works"] for a in report.attempts] == [False, False, True]
     assert all("like poles" in a.prediction["reason"] for a in report.attempts[:2])
 

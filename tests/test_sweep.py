@@ -415,6 +415,7 @@ def test_ray_and_the_process_pool_give_the_same_outcome_per_build(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.long  # real builds (34 s): in `make test-long`, to keep `make test` under 15 minutes
 def test_a_killed_worker_loses_only_its_build_and_a_rerun_completes_it(tmp_path):
     cases = [SweepCase(**QUICK, seed=s) for s in (0, 1, 2)]
     victim = cases[0].key

@@ -89,7 +89,7 @@ def fakes(monkeypatch):
 
     class FakePeaks:
         def __init__(self, env):
-            pass
+            self.contacts = {"B0-C0": 0.5}
 
         def finish(self):
             return {"B0-C0": 1.0}
