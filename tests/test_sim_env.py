@@ -45,15 +45,29 @@ def test_the_raw_model_and_data_come_through_the_boundary(hammer):
     assert len(members) > 20 and not [m for m in members if not hasattr(hammer, m)]
 
 
-def test_geometry_and_planner_import_neither_robosuite_nor_rerun():
+@pytest.mark.parametrize(
+    ("modules", "forbidden"),
+    [
+        # the geometry and the planner run on a real robot's data: not even MuJoCo
+        (
+            "toolmacgyver, toolmacgyver.scenario, toolmacgyver.superquadric, toolmacgyver.segmentation, "
+            "toolmacgyver.planner, toolmacgyver.planner.places, toolmacgyver._json, toolmacgyver.tools",
+            ("robosuite", "mujoco", "rerun"),
+        ),
+        # the prediction too: MuJoCo for its private models, but not the simulation layer
+        (
+            "toolmacgyver.predict, toolmacgyver.physics, toolmacgyver.tasks.hammer.predict, "
+            "toolmacgyver.tasks.spoon.predict, toolmacgyver.tasks.spatula.predict, toolmacgyver.tasks.hammer.geometry",
+            ("robosuite", "rerun", "toolmacgyver.sim"),
+        ),
+    ],
+    ids=["geometry-and-planner", "prediction"],
+)
+def test_the_core_imports_neither_robosuite_nor_rerun(modules, forbidden):
     import subprocess
     import sys
 
-    code = (
-        "import sys, toolmacgyver, toolmacgyver.scenario, toolmacgyver.superquadric, toolmacgyver.segmentation, "
-        "toolmacgyver.planner, toolmacgyver.planner.places, toolmacgyver._json, toolmacgyver.tools; "
-        "print(any(m in sys.modules for m in ('robosuite', 'mujoco', 'rerun')))"
-    )
+    code = f"import sys, {modules}; print(any(m in sys.modules for m in {forbidden!r}))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
 
@@ -396,17 +410,3 @@ def test_spatula_perception_finds_the_thin_blade():
         assert gone.missing == ("D",) and not gone.ok
     finally:
         env.close()
-
-
-def test_the_prediction_imports_neither_robosuite_nor_rerun():
-    """It runs on a real robot's clouds: MuJoCo for its private models, but not the simulation layer."""
-    import subprocess
-    import sys
-
-    code = (
-        "import sys, toolmacgyver.predict, toolmacgyver.physics, toolmacgyver.tasks.hammer.predict, "
-        "toolmacgyver.tasks.spoon.predict, toolmacgyver.tasks.spatula.predict, toolmacgyver.tasks.hammer.geometry; "
-        "print(any(m in sys.modules for m in ('robosuite', 'rerun', 'toolmacgyver.sim')))"
-    )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert result.stdout.strip() == "False"

@@ -7,6 +7,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+#: Solver reference (time constant [s], damping ratio) of an engaged magnet weld once the magnets are seated ...
+WELD_SOLREF = (0.02, 1.0)
+#: ... and while they are still closing the gap: a soft pull, as a magnet's force grows gently as the gap
+#: closes. A stiff weld snapping a 1.5 cm gap shut in 20 ms loaded the joint with 14-28 N, breaking 8 N
+#: magnets before they ever held (measured with both robots).
+SEATING_SOLREF = (0.15, 1.0)
 #: Radius of a magnet disc [m]: the lever arm that turns a bending moment into a pull-off force.
 MAGNET_RADIUS = 0.01
 

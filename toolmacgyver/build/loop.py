@@ -209,7 +209,7 @@ class _Run:
         if self.options.attachments != "known":
             return list(enumerate(self.ranking))
         if self.options.predict != "off":
-            self.predict(env)
+            self.predict()
         ordered = break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
         if self.options.predict == "order":
             ordered = by_prediction(ordered, self.predictions)
@@ -221,14 +221,13 @@ class _Run:
                 )
         return ordered
 
-    def predict(self, env) -> None:
-        """Predict every construction with magnets on both parts from what was perceived and the told
-        magnets (:func:`toolmacgyver.predict.predict`), before any attempt moves the parts."""
+    def predict(self) -> None:
+        """Predict every construction with magnets on both parts from what was perceived and the magnets
+        the ranking was told (:func:`toolmacgyver.predict.predict`)."""
         from ..predict import predict
         from ..tasks import get_task
-        from .scene import known_attachments
 
-        task, told = get_task(self.spec.task), known_attachments(env)
+        task, told = get_task(self.spec.task), self.ranking.attachments
         for index, construction in enumerate(self.ranking):
             if math.isfinite(construction.e_const):
                 self.predictions[index] = predict(

@@ -11,6 +11,22 @@ from ..errors import InputError
 AttachmentMode = Literal["known", "unknown"]
 PredictMode = Literal["off", "order", "log"]
 PREDICT_MODES = ("off", "order", "log")
+
+
+def predict_mode(value) -> PredictMode:
+    """A prediction mode from ``value``: one of :data:`PREDICT_MODES`, or True ("order") / False ("off").
+
+    Raises
+    ------
+    InputError
+        For anything else.
+    """
+    mode = {True: "order", False: "off"}[value] if isinstance(value, bool) else value
+    if mode not in PREDICT_MODES:
+        raise InputError(f"predict must be one of {', '.join(PREDICT_MODES)} (or True, False), got {value!r}")
+    return mode
+
+
 #: The grip site waits here while the camera looks: above the robot's side of the table, out of view [m],
 #: relative to the table top's centre.
 PARK_OFFSET = (-0.36, 0.0, 0.45)
@@ -71,11 +87,7 @@ class BuildOptions:
             not isinstance(self.max_attempts, int) or self.max_attempts < 1
         ):
             raise InputError(f"max_attempts must be a positive integer, got {self.max_attempts!r}")
-        mode = {True: "order", False: "off"}[self.predict] if isinstance(self.predict, bool) else self.predict
-        if mode not in PREDICT_MODES:
-            raise InputError(
-                f"predict must be one of {', '.join(PREDICT_MODES)} (or True, False), got {self.predict!r}"
-            )
+        mode = predict_mode(self.predict)
         object.__setattr__(self, "predict", mode)
         if mode != "off" and self.attachments == "unknown":
             raise InputError(

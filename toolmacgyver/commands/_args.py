@@ -15,6 +15,16 @@ from .._paths import output_folder as output_folder
 from ..errors import InputError
 
 
+def add_predict_flags(parser, *, order_help: str, log_help: str) -> None:
+    """``--predict`` and ``--predict-log``: flags without values (a value would swallow a scenario after them),
+    mutually exclusive, into ``args.predict`` ("off", "order" or "log": :attr:`BuildOptions.predict`)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--predict", dest="predict", action="store_const", const="order", default="off", help=order_help
+    )
+    group.add_argument("--predict-log", dest="predict", action="store_const", const="log", help=log_help)
+
+
 def scenario_choices() -> str:
     """The shipped scenarios in words, for help texts and errors: ``"hammer, rake, ..., or a .toml path"``."""
     from ..scenario.load import scenario_names

@@ -46,27 +46,16 @@ def register(subparsers) -> None:
         default=None,
         help="output folder (default: logs/<scenario>-<robot>-<attachments>-<time>)",
     )
-    predict = parser.add_mutually_exclusive_group()
-    predict.add_argument(
-        "--predict",
-        dest="predict",
-        action="store_const",
-        const="order",
-        default="off",
-        help="predict each construction in an imagined test before building, and try those predicted to "
-        "work first (known attachments)",
-    )
-    predict.add_argument(
-        "--predict-log",
-        dest="predict",
-        action="store_const",
-        const="log",
-        help="predict and log each construction's prediction, but build in the ranking's order",
+    _args.add_predict_flags(
+        parser,
+        order_help="predict each construction in an imagined test before building, and try those predicted "
+        "to work first (known attachments)",
+        log_help="predict and log each construction's prediction, but build in the ranking's order",
     )
     parser.add_argument(
         "--density",
         type=float,
-        default=600.0,
+        default=None,
         metavar="KG_M3",
         help="the parts' density the prediction assumes [kg/m^3] (default 600, softwood)",
     )
@@ -123,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         max_attempts=args.max_attempts,
         out_dir=out,
         predict=args.predict,
-        density=args.density,
+        **({} if args.density is None else {"density": args.density}),
     )
     quiet = args.json
     # Lines go to stdout (stderr with --json) above two bars on stderr, drawn on a terminal only: the

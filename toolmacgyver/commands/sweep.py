@@ -59,21 +59,11 @@ def register(subparsers) -> None:
         help="per-build time limit in seconds (default 1800)",
     )
     parser.add_argument("--record", action="store_true", help="write a rerun recording of every build")
-    predict = parser.add_mutually_exclusive_group()
-    predict.add_argument(
-        "--predict",
-        dest="predict",
-        action="store_const",
-        const="order",
-        default="off",
-        help="build with the prediction (see `toolmacgyver build --predict`); rows say known+predict",
-    )
-    predict.add_argument(
-        "--predict-log",
-        dest="predict",
-        action="store_const",
-        const="log",
-        help="predict and log, build in the ranking's order (`build --predict-log`); rows say known+predict-log",
+    _args.add_predict_flags(
+        parser,
+        order_help="build with the prediction (see `toolmacgyver build --predict`); rows say known+predict",
+        log_help="predict and log, build in the ranking's order (`build --predict-log`); rows say "
+        "known+predict-log",
     )
     parser.add_argument(
         "--out", type=Path, default=None, help="sweep folder (default: logs/sweep-<time>); reuse it to resume"

@@ -12,20 +12,16 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..physics import glue_weld, pull_off_load
+from ..physics import SEATING_SOLREF, WELD_SOLREF, glue_weld, pull_off_load
 from .tool import ImaginedTool
 
 #: Physics timestep [s] of the imagined scene (robosuite's default, the main simulation's).
 TIMESTEP = 0.002
-#: Solver reference (time constant [s], damping ratio) of the imagined magnet weld: the main simulation's
-#: seated weld (:data:`toolmacgyver.sim.magnets.WELD_SOLREF`).
-JOINT_SOLREF = (0.02, 1.0)
-#: ... and while the imagined magnets seat (the main simulation's soft pull while they close), for this long [s].
-SEATING_SOLREF = (0.15, 1.0)
+#: The imagined magnets seat on the main simulation's soft weld (:data:`toolmacgyver.physics.SEATING_SOLREF`)
+#: for this long [s], then hold on its seated one (``WELD_SOLREF``). The imagined parts touch each other, so
+#: a head that reaches round the handle (a lip, a hook) bears on it as the real one does (the hammer scene's
+#: D: up to 26 N of contact at its lip's tip in the real blow).
 SEATING_TIME = 0.3
-#: The imagined parts touch each other, so a head that reaches round the handle (a lip, a hook) bears on it
-#: as the real one does (the hammer scene's D: up to 26 N of contact at its lip's tip in the real blow).
-PART_CONTACT = True
 #: The hand: the arm's apparent mass at the hand [kg] and the stiffness [N/m] of the drive that holds it to
 #: its path (critically damped). An arm is neither rigid nor limp: a hand that follows its path rigidly
 #: loaded every imagined joint with 100-200 N at the nail, as the parts could not give.
@@ -87,7 +83,7 @@ def build_scene(
 
     Each part is its :func:`~toolmacgyver.predict.tool.columns` boxes at the tool's density, and the weld is
     glued where the head comes to rest (:func:`seat`), as the main simulation's magnets are. The two parts
-    touch (:data:`PART_CONTACT`), so contact between them carries load beside the joint.
+    touch (see :data:`SEATING_TIME`), so contact between them carries load beside the joint.
     """
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     grip = rotation @ tool.grip + translation
@@ -122,7 +118,6 @@ def build_scene(
     </body>
     <body name="{tool.head}" pos="{_floats(origins[tool.head])}"><freejoint/>{geoms[tool.head]}</body>
   </worldbody>
-{"" if PART_CONTACT else f'<contact><exclude body1="{tool.handle}" body2="{tool.head}"/></contact>'}
   <actuator>
     {"".join(f'<position joint="hand_{a}" kp="{HAND_STIFFNESS:.6g}" kv="{_hand_damping():.6g}"/>' for a in "xyz")}
   </actuator>
@@ -147,8 +142,9 @@ def _hand_damping() -> float:
 
 def seat(scene: ImaginedScene) -> None:
     """Let the head settle against the handle on a soft weld for :data:`SEATING_TIME`, then glue the weld
-    where it rests and make it stiff (:data:`JOINT_SOLREF`): the magnets hold where the parts' surfaces let
-    them sit, as :meth:`toolmacgyver.sim.magnets.MagnetSystem` seats them. The hand holds still meanwhile."""
+    where it rests and make it stiff (:data:`toolmacgyver.physics.WELD_SOLREF`): the magnets hold where the
+    parts' surfaces let them sit, as :meth:`toolmacgyver.sim.magnets.MagnetSystem` seats them. The hand holds
+    still meanwhile."""
     model, data = scene.model, scene.data
     gravity = model.opt.gravity.copy()
     model.opt.gravity[:] = 0.0  # seating is the magnets' pull, not the parts falling
@@ -157,7 +153,7 @@ def seat(scene: ImaginedScene) -> None:
     model.opt.gravity[:] = gravity
     handle, head = (int(model.eq_obj1id[scene.joint]), int(model.eq_obj2id[scene.joint]))
     glue_weld(model, data, scene.joint, handle, head, anchor_b=model.eq_data[scene.joint, 0:3].copy())
-    model.eq_solref[scene.joint] = JOINT_SOLREF
+    model.eq_solref[scene.joint] = WELD_SOLREF
     dof = int(model.body_dofadr[head])
     data.qvel[dof : dof + 6] = 0.0
     mujoco.mj_forward(model, data)

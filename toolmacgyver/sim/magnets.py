@@ -23,16 +23,16 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from ..physics import MAGNET_RADIUS, glue_weld, pull_off_load  # noqa: F401 (MAGNET_RADIUS: re-exported)
+from ..physics import (  # noqa: F401 (MAGNET_RADIUS, WELD_SOLREF: re-exported)
+    MAGNET_RADIUS,
+    SEATING_SOLREF,
+    WELD_SOLREF,
+    glue_weld,
+    pull_off_load,
+)
 
 #: Like poles closer than this multiple of the capture distance push each other apart.
 REPULSION_RANGE_FACTOR = 3.0
-#: Solver reference (time constant [s], damping ratio) of an engaged weld once the magnets are seated ...
-WELD_SOLREF = (0.02, 1.0)
-#: ... and while they are still closing the gap: a soft pull, as a magnet's force grows gently as the gap
-#: closes. A stiff weld snapping a 1.5 cm gap shut in 20 ms loaded the joint with 14-28 N, breaking 8 N
-#: magnets before they ever held (measured with both robots).
-SEATING_SOLREF = (0.15, 1.0)
 #: The magnets count as seated when this close [m], or after this long [s] engaged.
 SEATED_DISTANCE = 0.001
 SEATING_TIMEOUT = 1.0
