@@ -39,6 +39,7 @@ from . import _carving, _implicit, _init, _points, _search, _views
 from ._rotation import so3_exp
 from ._views import ViewOptions
 from .canonical import canonical
+from .metrics import chamfer_distance
 from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX, Superquadric
 
 Subsampling = Literal["auto", "random", "voxel"]
@@ -304,11 +305,13 @@ def fit(
                 theta, frame, (theta0, frames), targets, box, options, rng, toward_camera=toward_camera
             )
             if rescued is not None:
-                theta, frame, scale = rescued
-                theta, frame, scale, its, _ = _search.switch(
-                    theta, frame, scale, targets, box, options, partial=partial
-                )
-                iterations += its
+                challenger = _search.switch(*rescued, targets, box, options, partial=partial)
+                iterations += challenger[3]
+                # the rescue's search compares robust costs, under which a blob through part of the cloud
+                # (the rest down-weighted as outliers) can beat the right shape; it wins only if its surface
+                # is also closer to the cloud, both ways
+                if _closer(challenger[:2], (theta, frame), evaluation, centroid, size, basis):
+                    theta, frame, scale = challenger[:3]
 
     # Polish on the inliers of a fresh subsample, by plain least squares.
     eval_t = (((evaluation - centroid) / size) @ basis).T
@@ -358,6 +361,25 @@ def fit(
         n_points=len(cloud),
         n_points_used=len(optimisation),
     )
+
+
+#: Points of the cloud and of each SQ's surface on which :func:`_closer` compares two fits.
+CHALLENGE_POINTS = 1000
+
+
+def _closer(challenger, incumbent, cloud, centroid, size, basis) -> bool:
+    """Whether the fit ``challenger`` ``(theta, frame)`` (normalised, as the search keeps it) lies closer to
+    ``cloud`` (n, 3) [m] than ``incumbent``, by the symmetric Chamfer distance between the cloud and each SQ's
+    surface: points far from the SQ and surface far from the points both count. Its samples have their own
+    seed, so the fit's random stream (and every later draw of it) is the same whichever fit wins."""
+    points = _points.subsample(cloud, CHALLENGE_POINTS, np.random.default_rng(0))
+    distance = [
+        chamfer_distance(
+            _to_superquadric(t, basis @ f, centroid, size, basis).sample(CHALLENGE_POINTS, rng=0), points
+        )
+        for t, f in (challenger, incumbent)
+    ]
+    return distance[0] < distance[1]
 
 
 def _to_superquadric(
