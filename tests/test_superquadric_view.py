@@ -35,7 +35,11 @@ SUBSAMPLE_CD_TOL = 1.5
 (both at the sampling floor on clean clouds)."""
 VIEW_GAIN = 0.5
 """A handle-like part seen from one side by a noisy depth camera, fitted with its viewpoint: median relative
-Chamfer distance to the whole true surface at most this fraction of the fit without (measured 0.03-0.25)."""
+Chamfer distance to the whole true surface at most this fraction of the plain fit without (no viewpoint, no
+containment; measured 0.03-0.25)..."""
+CONTAIN_GAIN = 0.5
+"""... and so is the fit without a viewpoint held within the view's box (``FitOptions.contain``, the default;
+measured 0.05-0.35)."""
 DEPTH_NOISE = 0.0015
 """Depth noise [m] along the rays (a VGA structured-light sensor at 0.5 m)."""
 EXACT_VIEW_CD = 0.02
@@ -119,9 +123,10 @@ def noisy_depth_view(mesh, camera: np.ndarray, n: int, rng: np.random.Generator)
         ("box", 52),
     ],
 )
-def test_a_handle_seen_from_one_side_fits_closer_with_its_viewpoint(shape, seed):
+def test_a_handle_seen_from_one_side_fits_closer_with_its_viewpoint_or_held_in_its_box(shape, seed):
     # A real handle is no exact SQ, and a depth view of it is noisy: without the viewpoint a plate or slab
-    # reaching far behind the visible side fits the view as well (the failure the issue reports).
+    # reaching far behind the visible side fits the view as well (the failure the issue reports), unless
+    # the fit is held within the view's box, as deep again behind it as the view is deep.
     rng = np.random.default_rng(seed)
     mesh = {
         "cylinder": lambda: trimesh.creation.cylinder(radius=0.015, height=0.28, sections=48),
@@ -131,17 +136,21 @@ def test_a_handle_seen_from_one_side_fits_closer_with_its_viewpoint(shape, seed)
     mesh.apply_transform(trimesh.transformations.random_rotation_matrix(rng.random(3)))
     truth = mesh.sample(20_000, seed=1)
     size = np.linalg.norm(mesh.bounding_box_oriented.primitive.extents / 2.0)
+    plain = FitOptions(contain=False)
     ratios = []
     for k in range(3):
         direction = rng.normal(size=3)
         camera = 0.7 * direction / np.linalg.norm(direction)
         view = noisy_depth_view(mesh, camera, 2000, rng)
         cds = [
-            chamfer_distance(fit(view, rng=k, viewpoint=v).superquadric.sample(20_000, rng=0), truth) / size
-            for v in (camera, None)
+            chamfer_distance(fit(view, rng=k, viewpoint=v, options=o).superquadric.sample(20_000, rng=0), truth)
+            / size
+            for v, o in ((camera, None), (None, None), (None, plain))
         ]
-        ratios.append(cds[0] / cds[1])
-    assert np.median(ratios) <= VIEW_GAIN
+        ratios.append((cds[0] / cds[2], cds[1] / cds[2]))
+    with_viewpoint, contained = np.median(ratios, axis=0)
+    assert with_viewpoint <= VIEW_GAIN
+    assert contained <= CONTAIN_GAIN
 
 
 def test_an_exact_sq_view_is_fitted_from_the_data_not_the_mirror():

@@ -33,9 +33,10 @@ from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from . import _carving, _implicit, _init, _points, _search, _views
+from . import _carving, _contain, _implicit, _init, _points, _search, _views
 from ._rotation import so3_exp
 from ._views import ViewOptions
 from .canonical import canonical
@@ -91,6 +92,9 @@ class FitOptions:
     give_up_ratio: float = 2.0
     switch_give_up: tuple[int, float] = (6, 2.0)
     """``(give_up_after, give_up_ratio)`` for switching candidates, which may need longer to catch up."""
+    contain: bool = True
+    """Refit inside the cloud's principal box a fit of a complete cloud (no viewpoint, not a partial view)
+    whose surface reaches well outside it (see :mod:`._contain`)."""
     rescue_restarts: int = 48
     """Random-frame restarts tried, with the first restarts again, when a fit looks like a local minimum
     (0: never)."""
@@ -343,6 +347,11 @@ def fit(
             )
             iterations += its
 
+    if options.contain and view is None and not thin_axes:
+        theta, frame = _contained(theta, frame, normalised, targets, basis, options)
+        r_eval, _ = _implicit.radial_residual(theta[None], frame[None], eval_t, jacobian=False)
+        inliers = _search.inliers(r_eval[0], options)
+
     # Points inside a flat patch or on a line are within a1..a3 ~ 0 of the thin SQ's faces, not at their
     # (in-plane) radial distance from its rim.
     distances = (np.maximum(r_eval[0], 0.0) if thin_axes else np.abs(r_eval[0])) * size
@@ -358,6 +367,40 @@ def fit(
         n_points=len(cloud),
         n_points_used=len(optimisation),
     )
+
+
+def _contained(theta, frame, normalised, targets, basis, options: FitOptions):
+    """``(theta, frame)``: the fit if it stays within :data:`._contain.SPAN_OVERREACH` of its cloud's box;
+    else, of the fit and the fit spanned to its cloud's extent (:func:`._contain.span`), and, if neither
+    stays within :data:`._contain.OVERREACH` of the box, fits held inside the box
+    (:func:`._contain.inside_fits`) and those spanned, the one closest to the cloud
+    (:func:`._contain.closeness`) among those within the box (among all if none is). The cloud's box is
+    deeper on its hidden side if it is seen from one side only."""
+    _, mean_normal, one_sided, _ = _init._view(normalised)
+    hidden = -mean_normal if one_sided else None
+    axes, lo, hi = _contain.principal_box(normalised, hidden)
+    tree = cKDTree(normalised)
+
+    def surface(t, f):  # own random stream: the fit's is unchanged
+        sq = _to_superquadric(t, f, np.zeros(3), 1.0, basis)
+        return sq.sample(_contain.SURFACE_SAMPLES, rng=np.random.default_rng(0))
+
+    def spanned(t, f):
+        return _contain.span(t, f @ so3_exp(t[_implicit.SLICE_ROTVEC]), surface(t, f), normalised, hidden)
+
+    def within(c):
+        return _contain.overreach(surface(*c), axes, lo, hi) <= _contain.OVERREACH
+
+    if _contain.overreach(surface(theta, frame), axes, lo, hi) <= _contain.SPAN_OVERREACH:
+        return theta, frame
+    candidates = [(theta, frame), (spanned(theta, frame), frame)]
+    if not any(within(c) for c in candidates):
+        for t, f, _, _ in _contain.inside_fits(
+            targets, axes, lo, hi, options, max_iterations=options.max_iterations
+        ):
+            candidates += [(t, f), (spanned(t, f), f)]
+    pool = [c for c in candidates if within(c)] or candidates
+    return min(pool, key=lambda c: _contain.closeness(surface(*c), normalised, tree, hidden))
 
 
 def _to_superquadric(
