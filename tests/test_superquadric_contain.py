@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from toolmacgyver.planner.inputs import PART_FIT
 from toolmacgyver.superquadric import Superquadric, _contain, _implicit, fit
 
 BOX_TOL = 0.015
@@ -13,8 +14,8 @@ principal axes of 4,000 samples are a degree or so off the box's, and the percen
 SPAN_RTOL = 0.02
 """A spanned SQ's extent along an axis matches the cloud's within this fraction."""
 LENGTH_RTOL = 0.06
-"""A rod seen on a table (sides and top, ends sparse) is fitted this close to its length (measured within 5.5%
-at seeds 0-5; without the containment one was 13% too long)."""
+"""A rod seen on a table (sides and top, ends sparse), fitted as the planner fits parts, is fitted this close
+to its length (measured within 4% at seeds 0-5; without the containment one was 17% too long)."""
 ROD_HALF = np.array([0.11, 0.012, 0.012])
 """The rod: the hammer scene's handle, 22 x 2.4 x 2.4 cm."""
 
@@ -117,6 +118,6 @@ def test_a_rod_seen_on_a_table_is_fitted_its_own_length(seed):
     rng = np.random.default_rng(seed)
     cloud = _faces(ROD_HALF, 2000, rng, end_share=0.02, bottom=False)
     cloud += rng.normal(scale=0.0005, size=cloud.shape)
-    sq = fit(cloud, rng=0).superquadric
+    sq = fit(cloud, rng=0, options=PART_FIT).superquadric
     local = sq.sample(4096, rng=0) @ np.eye(3)
     assert np.ptp(local[:, 0]) == pytest.approx(2.0 * ROD_HALF[0], rel=LENGTH_RTOL)

@@ -278,7 +278,9 @@ def test_single_views_are_recognised_by_their_normals():
     view = half_view(truth, np.array([0.2, 0.9, -0.4]) / np.linalg.norm([0.2, 0.9, -0.4]), 300, rng)
     for cloud, expected in ((full, False), (view, True)):
         normalised = (cloud - cloud.mean(axis=0)) / np.sqrt(((cloud - cloud.mean(axis=0)) ** 2).sum(1).mean())
-        theta, frames, partial, neighbours = _init.initial_guesses(normalised, min_scale=1e-3, max_scale=10.0)
+        theta, frames, partial, neighbours, _ = _init.initial_guesses(
+            normalised, min_scale=1e-3, max_scale=10.0
+        )
         assert partial is expected
         assert theta.shape == (len(frames), 13) and neighbours.shape[0] == 300
         assert np.allclose(frames @ np.swapaxes(frames, 1, 2), np.eye(3), atol=1e-12)

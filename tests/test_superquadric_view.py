@@ -38,8 +38,8 @@ VIEW_GAIN = 0.5
 Chamfer distance to the whole true surface at most this fraction of the plain fit without (no viewpoint, no
 containment; measured 0.03-0.25)..."""
 CONTAIN_GAIN = 0.5
-"""... and so is the fit without a viewpoint held within the view's box (``FitOptions.contain``, the default;
-measured 0.05-0.35)."""
+"""... and so is the fit without a viewpoint held within the view's box (``FitOptions(contain=True)``, as the
+planner fits parts; measured 0.05-0.35)."""
 DEPTH_NOISE = 0.0015
 """Depth noise [m] along the rays (a VGA structured-light sensor at 0.5 m)."""
 EXACT_VIEW_CD = 0.02
@@ -136,21 +136,23 @@ def test_a_handle_seen_from_one_side_fits_closer_with_its_viewpoint_or_held_in_i
     mesh.apply_transform(trimesh.transformations.random_rotation_matrix(rng.random(3)))
     truth = mesh.sample(20_000, seed=1)
     size = np.linalg.norm(mesh.bounding_box_oriented.primitive.extents / 2.0)
-    plain = FitOptions(contain=False)
+    plain, contained = FitOptions(), FitOptions(contain=True)
     ratios = []
     for k in range(3):
         direction = rng.normal(size=3)
         camera = 0.7 * direction / np.linalg.norm(direction)
         view = noisy_depth_view(mesh, camera, 2000, rng)
         cds = [
-            chamfer_distance(fit(view, rng=k, viewpoint=v, options=o).superquadric.sample(20_000, rng=0), truth)
+            chamfer_distance(
+                fit(view, rng=k, viewpoint=v, options=o).superquadric.sample(20_000, rng=0), truth
+            )
             / size
-            for v, o in ((camera, None), (None, None), (None, plain))
+            for v, o in ((camera, None), (None, contained), (None, plain))
         ]
         ratios.append((cds[0] / cds[2], cds[1] / cds[2]))
-    with_viewpoint, contained = np.median(ratios, axis=0)
+    with_viewpoint, held_in_box = np.median(ratios, axis=0)
     assert with_viewpoint <= VIEW_GAIN
-    assert contained <= CONTAIN_GAIN
+    assert held_in_box <= CONTAIN_GAIN
 
 
 def test_an_exact_sq_view_is_fitted_from_the_data_not_the_mirror():

@@ -29,7 +29,7 @@ from .types import Attachment, PlannerSettings
 #: nearly all lie on the faces drive the robust scale to ~0, the few points on a thin part's edges become
 #: outliers, and a 4 mm plate or a stick fits 2-3 times too long (measured: the spatula's 10 x 8 cm blade
 #: as 34 x 36 cm, the hammer's handle B at 0.16-0.27 m half length for 0.11).
-PART_FIT = FitOptions(loss_scale_floor=0.1)
+PART_FIT = FitOptions(loss_scale_floor=0.1, contain=True)
 
 MIN_POINTS = 13
 """Fewest points of a cloud: one per SQ parameter (the fit's own minimum)."""

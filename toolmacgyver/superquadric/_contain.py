@@ -10,8 +10,8 @@ cloud at another, and the spoon's 7.9 cm scoops as the narrow end of a 15 cm tap
 6 cm off the cloud. Such a fit changes the part's scale and proportion errors, so the ranking changes with
 where the part happens to lie.
 
-The check samples the fitted SQ's surface and measures how far it leaves the cloud's principal box (robust
-percentiles of the cloud along its principal axes), as a fraction of the box's largest half extent. Within
+The check samples the fitted SQ's surface and measures how far it leaves the cloud's box (the extremes of
+the cloud along its principal axes, isolated points left out), as a fraction of the box's largest half extent. Within
 :data:`SPAN_OVERREACH` the fit stands. Beyond it, the fit is also spanned to its cloud (:func:`span`: its
 scales and centre along its own axes made the cloud's extent there, its axes and shape kept); if neither
 stays within :data:`OVERREACH`, fits held inside the box (:func:`inside_fits`: axes near the box's, each
@@ -21,11 +21,14 @@ Of those within :data:`OVERREACH` (or all, if none is) the one closest to the cl
 radial residual does not) replaces the fit.
 
 A cloud seen from one side only (its normals' mean is long: the fused views of a part on a table see no
-bottom, a single scan sees its front) bounds its SQ across the view, as its silhouette does, but not fully
-behind: its box is then as deep again on the hidden side (along the normals' mean pointing away) as the
-cloud is deep, as if the cloud were closed by its mirror image about its deepest points. A box open there
-let the refit of a rod on a table become a wedge 34 cm deep. A cloud with a known viewpoint is never checked
-here (see :mod:`._views` and :mod:`._carving` for what bounds it).
+bottom, a single scan sees its front) bounds its SQ across the view, as its silhouette does, but not
+behind: its box is then taken across the view (along the normals' mean, pointing away, and the principal
+axes of the cloud's projection across it), and as deep again on the hidden side as the cloud is deep, as
+if it were closed by its mirror image about its deepest points. A box open there let the refit of a rod on
+a table become a wedge 34 cm deep; a box along the principal axes of a half view cuts off the hidden half
+of a shape seen obliquely (6 of 30 of the fit benchmark's half views failed). The refit is untapered: a
+tapered one fitted a flat plate as a wedge. A cloud with a known viewpoint is never checked here (see
+:mod:`._views` and :mod:`._carving` for what bounds it).
 """
 
 from __future__ import annotations
@@ -36,22 +39,28 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from . import _implicit, _init, _search
-from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX
+from .model import EXPONENT_MAX, EXPONENT_MIN
 
 if TYPE_CHECKING:
     from .fitting import FitOptions
 
-#: The cloud's box spans these percentiles of its points along each principal axis (a few flying pixels
-#: or a stray point of a neighbour do not widen it).
-BOX_PERCENTILE = 0.5
+#: A point whose farthest of its nearest neighbours lies more than this times the cloud's median of that
+#: distance away is isolated (a flying pixel, a stray point of a neighbour) and bounds nothing. The box and
+#: the extents are otherwise the points' extremes: trimmed percentiles cut the tips off pointed shapes.
+ISOLATED_FACTOR = 4.0
 #: A fit reaching no farther than this fraction of the box's largest half extent outside the box is kept
-#: as it is (a fit of a clean SQ's samples reaches about 0.01 past the box, whose percentiles trim a few
-#: points at each face; a rod fitted 10% too long, 0.1) ...
+#: as it is (noise on the faces; a rod fitted 10% too long reaches 0.1) ...
 SPAN_OVERREACH = 0.05
 #: ... and one that reaches farther than this, even spanned to the cloud, is refitted inside the box.
 OVERREACH = 0.15
-#: Surface points sampled to measure the overreach.
+#: A fit within OVERREACH is replaced only by one at most this fraction of its distance from the cloud
+#: (:func:`closeness`): the hidden side of a one-sided cloud is not seen, so a candidate only as close
+#: may be wrong there (the fit benchmark's half views: 2 of 30 failed without this).
+CLEARLY_CLOSER = 0.8
+#: Surface points sampled to measure the overreach, from a coarse grid of cells (the default grid's
+#: 32,768 cells made the check cost 12 ms a fit; 24 rows, 0.7 ms).
 SURFACE_SAMPLES = 512
+SURFACE_GRID = 24
 #: The refit's scales may exceed the box's half extents by this fraction (noise on the faces) ...
 SCALE_SLACK = 0.05
 #: ... its centre may leave the box's by this fraction of the box's largest half extent, per coordinate ...
@@ -63,25 +72,35 @@ TURN_FREEDOM = 0.3
 EXPONENT_STARTS = ((0.1, 0.1), (0.1, 1.0), (1.0, 0.1), (1.0, 1.0))
 
 
+def not_isolated(cloud: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+    """(n,) bool: the points of the (n, 3) ``cloud`` that are not isolated (:data:`ISOLATED_FACTOR`), from the
+    (n, k) indices of each one's nearest neighbours (itself first)."""
+    reach = np.linalg.norm(cloud - cloud[neighbours[:, -1]], axis=1)
+    return reach <= ISOLATED_FACTOR * np.median(reach)
+
+
 def principal_box(
     cloud: np.ndarray, hidden: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The cloud's box: its principal axes (3, 3) (columns, det +1), and ``lo`` (3,) and ``hi`` (3,), the
-    :data:`BOX_PERCENTILE` percentiles of the points' coordinates along them. With ``hidden`` (3,) (towards
-    the side not seen), the box reaches as far again beyond the cloud's deepest points as the cloud is deep,
-    along the axis nearest that direction (the mean of a flat patch's normals, which point either way across
-    it, says little more than which axis is hidden)."""
-    axes = _init.principal_axes(cloud - cloud.mean(axis=0))
+    """The (n, 3) cloud's box: axes (3, 3) (columns, det +1), and ``lo`` (3,) and ``hi`` (3,), the extremes of
+    the points' coordinates along them. The axes are the cloud's principal axes or, with ``hidden`` (3,)
+    (towards the side not seen), that direction as the third and the principal axes of the cloud's projection
+    across it as the first two: a view's silhouette bounds the part across the view, not along it. The box
+    then reaches as far again beyond the cloud's deepest points along ``hidden`` as the cloud is deep."""
+    centred = cloud - cloud.mean(axis=0)
+    if hidden is None:
+        axes = _init.principal_axes(centred)
+    else:
+        back = hidden / np.linalg.norm(hidden)
+        across = centred - np.outer(centred @ back, back)
+        first = np.linalg.eigh(across.T @ across)[1][:, 2]
+        first -= (first @ back) * back
+        first /= np.linalg.norm(first)
+        axes = np.column_stack([first, np.cross(back, first), back])
     local = cloud @ axes
-    lo, hi = np.percentile(local, [BOX_PERCENTILE, 100.0 - BOX_PERCENTILE], axis=0)
+    lo, hi = local.min(axis=0), local.max(axis=0)
     if hidden is not None:
-        along = axes.T @ hidden
-        axis = int(np.abs(along).argmax())
-        depth = hi[axis] - lo[axis]
-        if along[axis] > 0:
-            hi[axis] += depth
-        else:
-            lo[axis] -= depth
+        hi[2] += hi[2] - lo[2]
     return axes, lo, hi
 
 
@@ -117,6 +136,7 @@ def inside_fits(
     options: FitOptions,
     *,
     max_iterations: int,
+    one_sided: bool = False,
 ) -> list[tuple[np.ndarray, np.ndarray, float, tuple[np.ndarray, np.ndarray]]]:
     """Fits held inside the box, one per choice of z among its axes: ``(theta (13,), frame (3, 3), loss
     scale, (lower, upper) bounds)`` each, by the robust solve of :func:`._search.solve` from :data:`EXPONENT_STARTS`."""
@@ -126,6 +146,12 @@ def inside_fits(
         # the box's half extents and centre in this frame's axis order (a column of ``frame`` is +- one of axes)
         order = np.abs(frame.T @ axes).argmax(axis=1)
         half = 0.5 * (hi - lo)[order]
+        # a one-sided cloud's box is twice as deep as what was seen; each fit starts from what was seen
+        seen_lo, seen_hi = lo.copy(), hi.copy()
+        if one_sided:
+            seen_hi[2] = lo[2] + 0.5 * (hi[2] - lo[2])
+        start_half = 0.5 * (seen_hi - seen_lo)[order]
+        start_centre = axes @ (0.5 * (seen_lo + seen_hi))
         centre = axes @ (0.5 * (lo + hi))
         lower = np.empty(_implicit.N_PARAMS)
         upper = np.empty(_implicit.N_PARAMS)
@@ -135,17 +161,19 @@ def inside_fits(
         )
         lower[_implicit.SLICE_EXPONENTS], upper[_implicit.SLICE_EXPONENTS] = EXPONENT_MIN, EXPONENT_MAX
         lower[_implicit.SLICE_ROTVEC], upper[_implicit.SLICE_ROTVEC] = -TURN_FREEDOM, TURN_FREEDOM
-        lower[_implicit.SLICE_TAPER], upper[_implicit.SLICE_TAPER] = -TAPER_MAX, TAPER_MAX
+        lower[_implicit.SLICE_TAPER] = upper[_implicit.SLICE_TAPER] = 0.0  # a tapered refit became a wedge
         lower[_implicit.SLICE_TRANSLATION] = centre - CENTRE_SLACK * largest
         upper[_implicit.SLICE_TRANSLATION] = centre + CENTRE_SLACK * largest
         theta0 = np.zeros((len(EXPONENT_STARTS), _implicit.N_PARAMS))
         theta0[:, _implicit.SLICE_LOG_SCALES] = np.clip(
-            np.log(np.maximum(half, options.min_scale)),
+            np.log(np.maximum(start_half, options.min_scale)),
             lower[_implicit.SLICE_LOG_SCALES],
             upper[_implicit.SLICE_LOG_SCALES],
         )
         theta0[:, _implicit.SLICE_EXPONENTS] = EXPONENT_STARTS
-        theta0[:, _implicit.SLICE_TRANSLATION] = centre
+        theta0[:, _implicit.SLICE_TRANSLATION] = np.clip(
+            start_centre, lower[_implicit.SLICE_TRANSLATION], upper[_implicit.SLICE_TRANSLATION]
+        )
         frames = np.broadcast_to(frame, (len(theta0), 3, 3)).copy()
         solved, _ = _search.solve(
             frames, targets, theta0, (lower, upper), options, max_iterations=max_iterations, coarse=True
@@ -168,8 +196,8 @@ def span(
     """``theta`` (13,) with its extent along each of its own axes (``rotation`` (3, 3), columns) made the
     cloud's there, and its centre moved to the middle of the cloud's extent: the radial residual barely sees
     where a flat-ended SQ ends (module notes), the cloud's extent does. Extents are the
-    :data:`BOX_PERCENTILE` percentiles of the (n, 3) ``cloud`` and the extremes of the SQ's (m, 3)
-    ``surface`` samples along each axis (an SQ's surface is symmetric about its centre along each of its
+    extremes of the (n, 3) ``cloud`` (isolated points left out) and of the SQ's (m, 3) ``surface`` samples
+    along each axis (an SQ's surface is symmetric about its centre along each of its
     axes, taper included, and scaling one of its scales scales its extent along that axis). With ``hidden``
     (3,) (a one-sided cloud), an axis within :data:`HIDDEN_ANGLE` of it is left as fitted, and the other
     axes compare the SQ where the cloud is along it."""
@@ -177,7 +205,7 @@ def span(
     centre = theta[_implicit.SLICE_TRANSLATION]
     local = (cloud - centre) @ rotation
     sq_local = (surface - centre) @ rotation
-    lo, hi = np.percentile(local, [BOX_PERCENTILE, 100.0 - BOX_PERCENTILE], axis=0)
+    lo, hi = local.min(axis=0), local.max(axis=0)
     skip = None
     if hidden is not None:
         alignment = np.abs(rotation.T @ hidden) / np.linalg.norm(hidden)

@@ -81,7 +81,7 @@ def initial_guesses(
     max_scale: float,
     partial_exponents: tuple[tuple[float, float], ...] = ((1.0, 1.0),),
     toward_camera: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray]:
     """Starting parameters for a centred, normalised (n, 3) cloud.
 
     A complete cloud starts from every candidate frame (points' and normals' principal axes, each axis as z)
@@ -100,6 +100,8 @@ def initial_guesses(
         Whether the cloud looks like a single view.
     neighbours : (n, k) int
         Indices of each point's nearest neighbours (itself first).
+    mean_normal : (3,) float
+        The mean of the points' outward normals (towards the camera, if known): long for a single view.
     """
     normals, mean_normal, partial, neighbours = _view(cloud, toward_camera)
     point_frames = np.array(_z_choices(principal_axes(cloud)))
@@ -117,7 +119,7 @@ def initial_guesses(
     else:
         frames = _distinct_frames(np.vstack([point_frames, normal_frames]))
         theta = _starts(cloud, frames, None, (1.0, 1.0), min_scale, max_scale)
-    return theta, frames, partial, neighbours
+    return theta, frames, partial, neighbours, mean_normal
 
 
 def rescue_guesses(

@@ -41,6 +41,7 @@ from ._rotation import so3_exp
 from ._views import ViewOptions
 from .canonical import canonical
 from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX, Superquadric
+from .sampling import sample_surface
 
 Subsampling = Literal["auto", "random", "voxel"]
 """How the optimisation budget is picked: ``random`` points, one point per ``voxel`` of an adaptive grid
@@ -92,9 +93,11 @@ class FitOptions:
     give_up_ratio: float = 2.0
     switch_give_up: tuple[int, float] = (6, 2.0)
     """``(give_up_after, give_up_ratio)`` for switching candidates, which may need longer to catch up."""
-    contain: bool = True
-    """Refit inside the cloud's principal box a fit of a complete cloud (no viewpoint, not a partial view)
-    whose surface reaches well outside it (see :mod:`._contain`)."""
+    contain: bool = False
+    """Hold the fit of a cloud without a viewpoint within the cloud's box (see :mod:`._contain`): for the
+    parts of tools, whose fused or single views the radial residual lets a flat-ended SQ overrun (the planner
+    fits parts and references so). Off by default: on random SQs (the fit benchmark) it costs about 3 ms a
+    fit and fails a few oblique half views of pointed shapes."""
     rescue_restarts: int = 48
     """Random-frame restarts tried, with the first restarts again, when a fit looks like a local minimum
     (0: never)."""
@@ -235,7 +238,7 @@ def fit(
     variances, axes = np.linalg.eigh(normalised.T @ normalised)
     thin_axes = int(np.count_nonzero(variances < RANK_TOL * variances[2]))
     radius = float(np.percentile(np.linalg.norm(normalised, axis=1), RADIUS_PERCENTILE))
-    partial, neighbours, toward_camera, rim, carving = False, None, None, None, None
+    partial, neighbours, toward_camera, rim, carving, mean_normal = False, None, None, None, None, None
     start_cloud = normalised
     targets = _search.Targets(normalised)
     if thin_axes:
@@ -267,7 +270,7 @@ def fit(
         start_cloud = targets.surface if rim is not None else normalised
         if rim is not None:
             radius = float(np.percentile(np.linalg.norm(start_cloud, axis=1), RADIUS_PERCENTILE))
-        theta0, frames, partial, neighbours = _init.initial_guesses(
+        theta0, frames, partial, neighbours, mean_normal = _init.initial_guesses(
             start_cloud,
             min_scale=options.min_scale,
             max_scale=options.partial_max_scale * radius,
@@ -348,7 +351,8 @@ def fit(
             iterations += its
 
     if options.contain and view is None and not thin_axes:
-        theta, frame = _contained(theta, frame, normalised, targets, basis, options)
+        hidden = -mean_normal if partial else None
+        theta, frame = _contained(theta, frame, normalised, neighbours, hidden, targets, basis, options)
         r_eval, _ = _implicit.radial_residual(theta[None], frame[None], eval_t, jacobian=False)
         inliers = _search.inliers(r_eval[0], options)
 
@@ -369,24 +373,27 @@ def fit(
     )
 
 
-def _contained(theta, frame, normalised, targets, basis, options: FitOptions):
+def _contained(theta, frame, normalised, neighbours, hidden, targets, basis, options: FitOptions):
     """``(theta, frame)``: the fit if it stays within :data:`._contain.SPAN_OVERREACH` of its cloud's box;
     else, of the fit and the fit spanned to its cloud's extent (:func:`._contain.span`), and, if neither
     stays within :data:`._contain.OVERREACH` of the box, fits held inside the box
     (:func:`._contain.inside_fits`) and those spanned, the one closest to the cloud
-    (:func:`._contain.closeness`) among those within the box (among all if none is). The cloud's box is
-    deeper on its hidden side if it is seen from one side only."""
-    _, mean_normal, one_sided, _ = _init._view(normalised)
-    hidden = -mean_normal if one_sided else None
-    axes, lo, hi = _contain.principal_box(normalised, hidden)
-    tree = cKDTree(normalised)
+    (:func:`._contain.closeness`) among those within the box (among all if none is); the fit itself, if it
+    is within the box and none is closer by :data:`._contain.CLEARLY_CLOSER`. The box and the
+    extents leave out isolated points (``neighbours``: (n, k) indices of each point's nearest); a cloud seen
+    from one side only (``hidden`` (3,): away from the side seen) has its box across that direction and
+    deeper on its hidden side."""
+    kept = normalised[_contain.not_isolated(normalised, neighbours)]
+    axes, lo, hi = _contain.principal_box(kept, hidden)
 
     def surface(t, f):  # own random stream: the fit's is unchanged
         sq = _to_superquadric(t, f, np.zeros(3), 1.0, basis)
-        return sq.sample(_contain.SURFACE_SAMPLES, rng=np.random.default_rng(0))
+        return sample_surface(
+            sq, _contain.SURFACE_SAMPLES, rng=np.random.default_rng(0), grid=_contain.SURFACE_GRID
+        )
 
     def spanned(t, f):
-        return _contain.span(t, f @ so3_exp(t[_implicit.SLICE_ROTVEC]), surface(t, f), normalised, hidden)
+        return _contain.span(t, f @ so3_exp(t[_implicit.SLICE_ROTVEC]), surface(t, f), kept, hidden)
 
     def within(c):
         return _contain.overreach(surface(*c), axes, lo, hi) <= _contain.OVERREACH
@@ -396,11 +403,22 @@ def _contained(theta, frame, normalised, targets, basis, options: FitOptions):
     candidates = [(theta, frame), (spanned(theta, frame), frame)]
     if not any(within(c) for c in candidates):
         for t, f, _, _ in _contain.inside_fits(
-            targets, axes, lo, hi, options, max_iterations=options.max_iterations
+            targets,
+            axes,
+            lo,
+            hi,
+            options,
+            max_iterations=options.max_iterations,
+            one_sided=hidden is not None,
         ):
             candidates += [(t, f), (spanned(t, f), f)]
     pool = [c for c in candidates if within(c)] or candidates
-    return min(pool, key=lambda c: _contain.closeness(surface(*c), normalised, tree, hidden))
+    tree = cKDTree(normalised)
+    closeness = [_contain.closeness(surface(*c), normalised, tree, hidden) for c in pool]
+    best = int(np.argmin(closeness))
+    if pool[0] is candidates[0] and closeness[best] > _contain.CLEARLY_CLOSER * closeness[0]:
+        return theta, frame  # within the box, and nothing is clearly closer to the cloud
+    return pool[best]
 
 
 def _to_superquadric(
