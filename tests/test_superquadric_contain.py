@@ -121,3 +121,15 @@ def test_a_rod_seen_on_a_table_is_fitted_its_own_length(seed):
     sq = fit(cloud, rng=0, options=PART_FIT).superquadric
     local = sq.sample(4096, rng=0) @ np.eye(3)
     assert np.ptp(local[:, 0]) == pytest.approx(2.0 * ROD_HALF[0], rel=LENGTH_RTOL)
+
+
+def test_a_flying_pixel_is_isolated_and_bounds_nothing():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(4)
+    cloud = np.vstack([_faces(ROD_HALF, 1000, rng, end_share=1.0, bottom=True), [[0.0, 0.0, 0.2]]])
+    _, neighbours = cKDTree(cloud).query(cloud, k=8)
+    kept = _contain.not_isolated(cloud, neighbours)
+    assert not kept[-1] and kept[:-1].mean() > 0.99
+    _, lo, hi = _contain.principal_box(cloud[kept])
+    assert (hi - lo).max() == pytest.approx(2.0 * ROD_HALF.max(), rel=BOX_TOL)
