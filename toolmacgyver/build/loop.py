@@ -25,7 +25,7 @@ import numpy as np
 from .attempt import Candidate, StageHook, plan_attempt, run_attempt
 from .options import BuildOptions
 from .outputs import AttemptLog, write_summary
-from .places import found_magnets, places_to_try
+from .places import break_ties, found_magnets, held_turn, places, places_to_try
 from .records import Attempt, BuildReport
 from .scene import initial_scene, look, make_build_env, rank_seen
 
@@ -178,7 +178,7 @@ class _Run:
             hooks.on_ranking(self.ranking)
         limit = options.attempt_budget(self.spec.build.max_attempts)
         with self.log:
-            for rank_index, construction in enumerate(self.ranking):
+            for rank_index, construction in self.order(env):
                 if not math.isfinite(construction.e_const) or len(self.attempts) >= limit:
                     break  # the rest have a part without magnets (e_att = inf): nothing to attach
                 self.try_places(env, rank_index, construction, limit=limit)
@@ -186,6 +186,14 @@ class _Run:
                     break
         self.lap("build_and_test")
         return self.report()
+
+    def order(self, env) -> list:
+        """``(rank index, construction)`` in the order to try them: the ranking's; with known attachments,
+        configurations of one construction that tie are tried the least turn of the handle first
+        (:func:`~toolmacgyver.build.places.break_ties`)."""
+        if self.options.attachments != "known":
+            return list(enumerate(self.ranking))
+        return break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
 
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,

@@ -212,3 +212,52 @@ def _same_place(a: Place, b: Place) -> bool:
         if float(np.asarray(one.axis) @ np.asarray(other.axis)) < cos_angle:
             return False
     return True
+
+
+#: Configurations of one construction (the same parts, other magnets) whose e_const differ by at most this
+#: are a tie: the spoon's D has a magnet on each side of its cup and its two configurations differ by 0.01 or
+#: less, which of them ranks first being the fits' noise, while distinct constructions differ by 1 or more.
+TIE_E_CONST = 0.05
+
+
+def held_turn(env, place: Place) -> float:
+    """How far [rad] the arm must turn the held part about the vertical, from how it lies, to present the held
+    side of ``place``'s first joint against the target side (their outward axes opposed, in the horizontal
+    plane; known attachments: magnet indices, read where they are in ``env`` now)."""
+    joint = place[0]
+    held, target = joint.held.in_world(env).axis, joint.target.in_world(env).axis
+    if held is None or target is None:
+        return 0.0
+    a, b = np.asarray(held)[:2], -np.asarray(target)[:2]
+    if np.linalg.norm(a) < 1e-9 or np.linalg.norm(b) < 1e-9:
+        return 0.0
+    return float(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0)))
+
+
+def break_ties(ranking, turn) -> list[tuple[int, Any]]:
+    """``(rank index, construction)`` in the order to try them: the ranking's, except that within a run of
+    consecutive configurations of the same parts whose e_const are within :data:`TIE_E_CONST` of the run's
+    first, the one whose held part must turn least (``turn(construction)`` [rad], :func:`held_turn`) comes
+    first. The arm then joins the parts without turning the handle round, and holds the tool as it picked
+    the handle up (measured with the spoon, known attachments, Panda, seeds 0-9, before this order: the
+    configuration that needs no turn of the handle worked at all ten placements; the other, a half turn,
+    failed all four times it was tried first: the joint broke, the scoop carried no beans, or the magnets
+    never engaged)."""
+    ranked = list(enumerate(ranking))
+    out: list[tuple[int, Any]] = []
+    i = 0
+    while i < len(ranked):
+        first = ranked[i][1]
+        j = i + 1
+        while (
+            j < len(ranked)
+            and ranked[j][1].parts == first.parts
+            and abs(float(ranked[j][1].e_const) - float(first.e_const)) <= TIE_E_CONST
+        ):
+            j += 1
+        run = ranked[i:j]
+        if len(run) > 1:
+            run = sorted(run, key=lambda item: turn(item[1]))  # stable: the ranking's order among equal turns
+        out += run
+        i = j
+    return out

@@ -26,7 +26,8 @@ behind: its box is then taken across the view (along the normals' mean, pointing
 axes of the cloud's projection across it), and as deep again on the hidden side as the cloud is deep, as
 if it were closed by its mirror image about its deepest points. A box open there let the refit of a rod on
 a table become a wedge 34 cm deep; a box along the principal axes of a half view cuts off the hidden half
-of a shape seen obliquely (6 of 30 of the fit benchmark's half views failed). The refit is untapered: a
+of a shape seen obliquely (6 of 30 of the fit benchmark's half views failed; across the view, 8 of 100 still
+do, pointed shapes whose hidden half reaches beyond the mirror: hence off by default). The refit is untapered: a
 tapered one fitted a flat plate as a wedge. A cloud with a known viewpoint is never checked here (see
 :mod:`._views` and :mod:`._carving` for what bounds it).
 """
