@@ -40,7 +40,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from . import _implicit, _init, _search
+from ._rotation import so3_exp
 from .model import EXPONENT_MAX, EXPONENT_MIN
+from .sampling import sample_surface
 
 if TYPE_CHECKING:
     from .fitting import FitOptions
@@ -225,3 +227,49 @@ def span(
     theta[_implicit.SLICE_LOG_SCALES] = np.log(np.maximum(scales, 1e-9))
     theta[_implicit.SLICE_TRANSLATION] = centre
     return theta
+
+
+def contained(theta, frame, normalised, neighbours, hidden, targets, options: FitOptions, *, sq_of):
+    """``(theta, frame)``: the fit if it stays within :data:`SPAN_OVERREACH` of its cloud's box;
+    else, of the fit and the fit spanned to its cloud's extent (:func:`span`), and, if neither
+    stays within :data:`OVERREACH` of the box, fits held inside the box
+    (:func:`inside_fits`) and those spanned, the one closest to the cloud
+    (:func:`closeness`) among those within the box (among all if none is); the fit itself, if it
+    is within the box and none is closer by :data:`CLEARLY_CLOSER`. The box and the
+    extents leave out isolated points (``neighbours``: (n, k) indices of each point's nearest); a cloud seen
+    from one side only (``hidden`` (3,): away from the side seen) has its box across that direction and
+    deeper on its hidden side."""
+    kept = normalised[not_isolated(normalised, neighbours)]
+    axes, lo, hi = principal_box(kept, hidden)
+
+    def surface(t, f):  # own random stream: the fit's is unchanged
+        sq = sq_of(t, f)
+        return sample_surface(sq, SURFACE_SAMPLES, rng=np.random.default_rng(0), grid=SURFACE_GRID)
+
+    def spanned(t, f):
+        return span(t, f @ so3_exp(t[_implicit.SLICE_ROTVEC]), surface(t, f), kept, hidden)
+
+    def within(c):
+        return overreach(surface(*c), axes, lo, hi) <= OVERREACH
+
+    if overreach(surface(theta, frame), axes, lo, hi) <= SPAN_OVERREACH:
+        return theta, frame
+    candidates = [(theta, frame), (spanned(theta, frame), frame)]
+    if not any(within(c) for c in candidates):
+        for t, f, _, _ in inside_fits(
+            targets,
+            axes,
+            lo,
+            hi,
+            options,
+            max_iterations=options.max_iterations,
+            one_sided=hidden is not None,
+        ):
+            candidates += [(t, f), (spanned(t, f), f)]
+    pool = [c for c in candidates if within(c)] or candidates
+    tree = cKDTree(normalised)
+    distances = [closeness(surface(*c), normalised, tree, hidden) for c in pool]
+    best = int(np.argmin(distances))
+    if pool[0] is candidates[0] and distances[best] > CLEARLY_CLOSER * distances[0]:
+        return theta, frame  # within the box, and nothing is clearly closer to the cloud
+    return pool[best]

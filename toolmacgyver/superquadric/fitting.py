@@ -33,7 +33,6 @@ from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from . import _carving, _contain, _implicit, _init, _points, _search, _views
@@ -41,7 +40,6 @@ from ._rotation import so3_exp
 from ._views import ViewOptions
 from .canonical import canonical
 from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX, Superquadric
-from .sampling import sample_surface
 
 Subsampling = Literal["auto", "random", "voxel"]
 """How the optimisation budget is picked: ``random`` points, one point per ``voxel`` of an adaptive grid
@@ -352,7 +350,16 @@ def fit(
 
     if options.contain and view is None and not thin_axes:
         hidden = -mean_normal if partial else None
-        theta, frame = _contained(theta, frame, normalised, neighbours, hidden, targets, basis, options)
+        theta, frame = _contain.contained(
+            theta,
+            frame,
+            normalised,
+            neighbours,
+            hidden,
+            targets,
+            options,
+            sq_of=lambda t, f: _to_superquadric(t, f, np.zeros(3), 1.0, basis),
+        )
         r_eval, _ = _implicit.radial_residual(theta[None], frame[None], eval_t, jacobian=False)
         inliers = _search.inliers(r_eval[0], options)
 
@@ -371,54 +378,6 @@ def fit(
         n_points=len(cloud),
         n_points_used=len(optimisation),
     )
-
-
-def _contained(theta, frame, normalised, neighbours, hidden, targets, basis, options: FitOptions):
-    """``(theta, frame)``: the fit if it stays within :data:`._contain.SPAN_OVERREACH` of its cloud's box;
-    else, of the fit and the fit spanned to its cloud's extent (:func:`._contain.span`), and, if neither
-    stays within :data:`._contain.OVERREACH` of the box, fits held inside the box
-    (:func:`._contain.inside_fits`) and those spanned, the one closest to the cloud
-    (:func:`._contain.closeness`) among those within the box (among all if none is); the fit itself, if it
-    is within the box and none is closer by :data:`._contain.CLEARLY_CLOSER`. The box and the
-    extents leave out isolated points (``neighbours``: (n, k) indices of each point's nearest); a cloud seen
-    from one side only (``hidden`` (3,): away from the side seen) has its box across that direction and
-    deeper on its hidden side."""
-    kept = normalised[_contain.not_isolated(normalised, neighbours)]
-    axes, lo, hi = _contain.principal_box(kept, hidden)
-
-    def surface(t, f):  # own random stream: the fit's is unchanged
-        sq = _to_superquadric(t, f, np.zeros(3), 1.0, basis)
-        return sample_surface(
-            sq, _contain.SURFACE_SAMPLES, rng=np.random.default_rng(0), grid=_contain.SURFACE_GRID
-        )
-
-    def spanned(t, f):
-        return _contain.span(t, f @ so3_exp(t[_implicit.SLICE_ROTVEC]), surface(t, f), kept, hidden)
-
-    def within(c):
-        return _contain.overreach(surface(*c), axes, lo, hi) <= _contain.OVERREACH
-
-    if _contain.overreach(surface(theta, frame), axes, lo, hi) <= _contain.SPAN_OVERREACH:
-        return theta, frame
-    candidates = [(theta, frame), (spanned(theta, frame), frame)]
-    if not any(within(c) for c in candidates):
-        for t, f, _, _ in _contain.inside_fits(
-            targets,
-            axes,
-            lo,
-            hi,
-            options,
-            max_iterations=options.max_iterations,
-            one_sided=hidden is not None,
-        ):
-            candidates += [(t, f), (spanned(t, f), f)]
-    pool = [c for c in candidates if within(c)] or candidates
-    tree = cKDTree(normalised)
-    closeness = [_contain.closeness(surface(*c), normalised, tree, hidden) for c in pool]
-    best = int(np.argmin(closeness))
-    if pool[0] is candidates[0] and closeness[best] > _contain.CLEARLY_CLOSER * closeness[0]:
-        return theta, frame  # within the box, and nothing is clearly closer to the cloud
-    return pool[best]
 
 
 def _to_superquadric(
