@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from . import _carving, _implicit, _init, _points, _search, _views
+from . import _carving, _contain, _implicit, _init, _points, _search, _views
 from ._rotation import so3_exp
 from ._views import ViewOptions
 from .canonical import canonical
@@ -92,6 +92,11 @@ class FitOptions:
     give_up_ratio: float = 2.0
     switch_give_up: tuple[int, float] = (6, 2.0)
     """``(give_up_after, give_up_ratio)`` for switching candidates, which may need longer to catch up."""
+    contain: bool = False
+    """Hold the fit of a cloud without a viewpoint within the cloud's box (see :mod:`._contain`): for the
+    parts of tools, whose fused or single views the radial residual lets a flat-ended SQ overrun (the planner
+    fits parts and references so). Off by default: on random SQs (the fit benchmark) it costs about 3 ms a
+    fit and fails a few oblique half views of pointed shapes."""
     rescue_restarts: int = 48
     """Random-frame restarts tried, with the first restarts again, when a fit looks like a local minimum
     (0: never)."""
@@ -232,7 +237,7 @@ def fit(
     variances, axes = np.linalg.eigh(normalised.T @ normalised)
     thin_axes = int(np.count_nonzero(variances < RANK_TOL * variances[2]))
     radius = float(np.percentile(np.linalg.norm(normalised, axis=1), RADIUS_PERCENTILE))
-    partial, neighbours, toward_camera, rim, carving = False, None, None, None, None
+    partial, neighbours, toward_camera, rim, carving, mean_normal = False, None, None, None, None, None
     start_cloud = normalised
     targets = _search.Targets(normalised)
     if thin_axes:
@@ -264,7 +269,7 @@ def fit(
         start_cloud = targets.surface if rim is not None else normalised
         if rim is not None:
             radius = float(np.percentile(np.linalg.norm(start_cloud, axis=1), RADIUS_PERCENTILE))
-        theta0, frames, partial, neighbours = _init.initial_guesses(
+        theta0, frames, partial, neighbours, mean_normal = _init.initial_guesses(
             start_cloud,
             min_scale=options.min_scale,
             max_scale=options.partial_max_scale * radius,
@@ -345,6 +350,21 @@ def fit(
                 theta, frame, r_eval[0], polish_set, eval_t, targets, box, options
             )
             iterations += its
+
+    if options.contain and view is None and not thin_axes:
+        hidden = -mean_normal if partial else None
+        theta, frame = _contain.contained(
+            theta,
+            frame,
+            normalised,
+            neighbours,
+            hidden,
+            targets,
+            options,
+            sq_of=lambda t, f: _to_superquadric(t, f, np.zeros(3), 1.0, basis),
+        )
+        r_eval, _ = _implicit.radial_residual(theta[None], frame[None], eval_t, jacobian=False)
+        inliers = _search.inliers(r_eval[0], options)
 
     # Points inside a flat patch or on a line are within a1..a3 ~ 0 of the thin SQ's faces, not at their
     # (in-plane) radial distance from its rim.
