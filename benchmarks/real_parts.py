@@ -67,6 +67,10 @@ until the view holds at least 10,000 points, subsampled to exactly 10,000, and f
 options (wall and thread CPU time); an object that never shows 10,000 points above the table margin (a blade
 a few mm thick lying flat) is listed instead.
 
+Seen whole: the same sets ranked again with every part's SQ fitted to 2,000 samples of its whole surface (the
+full-view fits above) instead of its single view: where the true construction still does not rank first,
+what fails is Algorithm 1's scoring of these parts against the library reference, not perception.
+
 Failures: per tool, the sets whose best construction is not the true one, the objects of their most common
 winners, and the median (e_shape, e_scale, 5 e_ratio) of the true construction beside the winner's (e_att is
 0 with unknown attachments), i.e. which of Algorithm 1's terms lost it.
@@ -588,17 +592,23 @@ def _reference_clouds(name: str, seed: int) -> list[np.ndarray]:
 
 
 @cache
+def full_view_fit(obj: RealObject, seed: int, k: int = 0) -> tuple[np.ndarray, Superquadric]:
+    """2,000 fresh area-uniform samples of the whole ``obj`` (own frame) and the SQ fitted to them, as
+    ``rank`` fits a mesh part file (fit ``k`` of :data:`FULL_VIEW_FITS`)."""
+    rng = np.random.default_rng([seed, k, 3])
+    points = sample_faces(obj.mesh, np.arange(len(obj.mesh.faces)), POINTS_PER_SURFACE, rng)
+    return points, fit(points, rng=rng, options=PART_FIT).superquadric
+
+
+@cache
 def full_view_chamfers(obj: RealObject, seed: int) -> tuple[float, ...]:
     """Relative Chamfer distances of :data:`FULL_VIEW_FITS` fits, each to 2,000 fresh area-uniform samples of
     the whole ``obj`` (what ``rank`` fits for a mesh part file); the fit and the measure are rigid-invariant,
     so they are made once per object in its own frame."""
-    out = []
-    for k in range(FULL_VIEW_FITS):
-        rng = np.random.default_rng([seed, k, 3])
-        points = sample_faces(obj.mesh, np.arange(len(obj.mesh.faces)), POINTS_PER_SURFACE, rng)
-        sq = fit(points, rng=rng, options=PART_FIT).superquadric
-        out.append(surface_chamfer(sq, obj, np.eye(4), seed + k))
-    return tuple(out)
+    return tuple(
+        surface_chamfer(full_view_fit(obj, seed, k)[1], obj, np.eye(4), seed + k)
+        for k in range(FULL_VIEW_FITS)
+    )
 
 
 @contextmanager
@@ -641,6 +651,7 @@ class SetResult:
     scales: dict[float, tuple[int, float, float]]  # scale -> (true rank, e_scale true, e_scale best)
     winner: tuple[str, ...]
     terms: tuple[tuple[float, float, float], tuple[float, float, float]]
+    whole_rank: int  # the true construction's rank with every part fitted to its whole surface
 
 
 def _true_index(ranking, truth: tuple[str, str]) -> int:
@@ -691,6 +702,10 @@ def run_set(part_set: PartSet, seed: int, scales: list[float]) -> SetResult:
         r = ranking if s == 1.0 else rank(ref_shapes, part_shapes, rng=rank_seed, reference_scale=s)
         i = _true_index(r, part_set.truth) if seen else None
         by_scale[s] = (np.inf, np.nan, r[0].e_scale) if i is None else (i + 1, r[i].e_scale, r[0].e_scale)
+    # the same parts as if each were seen whole (its fit to samples of its whole surface): what the ranking
+    # does when perception is not what fails
+    whole = {p.name: Shape(*full_view_fit(p.obj, seed)) for p in part_set.parts}
+    whole_rank = _true_index(rank(ref_shapes, whole, rng=rank_seed), part_set.truth) + 1
     i = _true_index(ranking, part_set.truth) if seen else None
     objects = {p.name: p.obj.name for p in part_set.parts}
     best = ranking[0]
@@ -709,6 +724,7 @@ def run_set(part_set: PartSet, seed: int, scales: list[float]) -> SetResult:
         scales=by_scale,
         winner=tuple(objects[n] for n in best.parts),
         terms=(true_terms, (best.e_shape, best.e_scale, best.e_ratio)),
+        whole_rank=whole_rank,
     )
 
 
@@ -745,9 +761,9 @@ def ranking_table(results: list[SetResult], tools) -> bool:
     print(
         "| tool (reference, split) | sets | top-1 | top-3 | true rank median (worst) | lost parts "
         "| points median (p10-p90) "
-        "| fit ms median / p90 (cpu) | rank s median / p90 (cpu) | P ms |"
+        "| fit ms median / p90 (cpu) | rank s median / p90 (cpu) | P ms | seen whole: top-1 / top-3 |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     groups = [
         (f"{t.name} ({t.reference}, {t.split})", [r for r in results if r.tool == t.name]) for t in tools
     ]
@@ -756,6 +772,7 @@ def ranking_table(results: list[SetResult], tools) -> bool:
         if not rows:
             continue
         ranks = np.array([r.true_rank for r in rows])
+        whole = np.array([r.whole_rank for r in rows])
         points = np.concatenate([r.points for r in rows])
         fits = 1e3 * np.concatenate([r.fit_wall for r in rows])
         cpu = 1e3 * np.concatenate([r.fit_cpu for r in rows])
@@ -767,7 +784,8 @@ def ranking_table(results: list[SetResult], tools) -> bool:
             f"| {np.median(points):.0f} ({_pct(points, 10):.0f}-"
             f"{_pct(points, 90):.0f}) | {np.median(fits):.0f} / {_pct(fits, 90):.0f} ({np.median(cpu):.0f}) "
             f"| {np.median(walls):.2f} / {_pct(walls, 90):.2f} ({_med([r.rank_cpu for r in rows]):.2f}) "
-            f"| {1e3 * _med([r.plans_seconds for r in rows]):.0f} |"
+            f"| {1e3 * _med([r.plans_seconds for r in rows]):.0f} "
+            f"| {100 * np.mean(whole == 1):.0f}% / {100 * np.mean(whole <= 3):.0f}% |"
         )
     ranks = np.array([r.true_rank for r in results])
     walls = np.array([r.rank_wall for r in results])
@@ -935,7 +953,10 @@ def main() -> None:
             points, camera = seen
             _, wall, cpu = timed_fit(points, int(rng.integers(2**31)), camera)
             timings.setdefault(obj.name, []).append((wall, cpu))
-    dense_table(timings)
+    if timings:
+        dense_table(timings)
+    else:
+        print("no dense views (--dense-views 0): no 10k-point fit timings")
     if missing:
         print(f"no 10k-point view (too little above the table margin): {', '.join(sorted(set(missing)))}")
     print(f"\ntotal {time.perf_counter() - start:.0f} s")

@@ -14,6 +14,7 @@ from toolmacgyver.superquadric import (
     _init,
     _lm,
     _search,
+    chamfer_distance,
     compare,
     fit,
     relative_chamfer,
@@ -296,3 +297,41 @@ def test_local_minima_are_told_from_noise():
     for cloud, fit_theta, expected in ((clean, theta, False), (noisy, theta, False), (clean, wrong, True)):
         _, neighbours = _init.oriented_normals(cloud - cloud.mean(axis=0))
         assert _search.suspicious(fit_theta, frame, cloud, neighbours) is expected
+
+
+#: A fit with the rescue search may end this much farther (symmetric Chamfer) from the cloud than the same fit
+#: without it: the polish after the rescue's choice moves either a little.
+RESCUE_NO_WORSE = 1.15
+
+
+def _sleeved_rod(seed: int) -> np.ndarray:
+    """A 30 cm rod of radius 1.5 cm sampled from a mesh with an inner shaft along half its length (a grip
+    over a shaft, as in the STARS hammer's handle), denser on one half: a cloud with surface inside it."""
+    import trimesh
+
+    rng = np.random.default_rng(seed)
+    outer, _ = trimesh.sample.sample_surface(
+        trimesh.creation.cylinder(radius=0.015, height=0.30, sections=32), 1500, seed=seed
+    )
+    outer = outer[(outer[:, 2] > 0) | (rng.random(len(outer)) < 0.35)]
+    shaft = trimesh.creation.cylinder(radius=0.006, height=0.15, sections=16)
+    shaft.apply_translation([0.0, 0.0, 0.07])
+    inner, _ = trimesh.sample.sample_surface(shaft, 500, seed=seed + 1)
+    return np.vstack([outer, inner])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_rescue_never_trades_a_fit_for_one_farther_from_the_cloud(seed):
+    # Its search compares robust costs, under which a blob through part of the cloud can win; before the
+    # Chamfer check the sleeved rod came out 7-8 cm from its cloud with the rescue and 0.5-4 cm without.
+    from dataclasses import replace
+
+    from toolmacgyver.planner.inputs import PART_FIT
+
+    cloud = _sleeved_rod(seed)
+
+    def distance(options):
+        sq = fit(cloud, rng=0, options=options).superquadric
+        return chamfer_distance(sq.sample(4000, rng=0), cloud)
+
+    assert distance(PART_FIT) <= RESCUE_NO_WORSE * distance(replace(PART_FIT, rescue_restarts=0))
