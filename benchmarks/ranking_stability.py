@@ -29,6 +29,7 @@ import numpy as np
 
 import toolmacgyver  # noqa: F401  (sets MUJOCO_GL before MuJoCo is imported)
 from toolmacgyver.build import BuildOptions, initial_scene, look, make_build_env, rank_seen
+from toolmacgyver.build.places import break_ties, held_turn, places
 from toolmacgyver.scenario import load_scenario
 from toolmacgyver.sweep import parse_seeds
 
@@ -37,23 +38,34 @@ TARGET_SHARE = 0.95
 TARGET_CV = 0.05
 
 
-def rankings(scenario: str, robot: str, seeds: list[int]) -> tuple[dict[int, list], list[float]]:
-    """Per seed, the ranked (construction, e_const) list; and the seconds each look-and-rank took."""
+def rankings(
+    scenario: str, robot: str, seeds: list[int]
+) -> tuple[dict[int, list], dict[int, tuple], list[float]]:
+    """Per seed, the ranked (construction, e_const) list and the labels of the first :data:`TOP`
+    configurations in the order the build tries them (:func:`toolmacgyver.build.places.break_ties`: of
+    configurations of one construction whose e_const tie, the one needing the least turn of the handle
+    first); and the seconds each look-and-rank took."""
     spec = load_scenario(scenario)
     env = make_build_env(spec, BuildOptions(robot=robot))
     ranked: dict[int, list] = {}
+    tried: dict[int, tuple] = {}
     seconds = []
     try:
         for seed in seeds:
             initial_scene(env, seed)
             start = time.perf_counter()
             rng = np.random.default_rng(seed)
-            ranking = rank_seen(spec, env, look(env, rng=rng), "known", rng=rng)
+            seen = look(env, rng=rng)
+            ranking = rank_seen(spec, env, seen, "known", rng=rng)
             seconds.append(time.perf_counter() - start)
             ranked[seed] = [(_label(c), float(c.e_const)) for c in ranking]
+            order = break_ties(
+                ranking[: 2 * TOP], lambda c, seen=seen: held_turn(env, places(seen, c, "known")[0])
+            )
+            tried[seed] = tuple(_label(c) for _, c in order[:TOP])
     finally:
         env.close()
-    return ranked, seconds
+    return ranked, tried, seconds
 
 
 def _label(construction) -> str:
@@ -64,7 +76,7 @@ def _label(construction) -> str:
     return f"{name}/{','.join(map(str, choice))}" if choice else name
 
 
-def report(scenario: str, ranked: dict[int, list], seconds: list[float]) -> bool:
+def report(scenario: str, ranked: dict[int, list], tried: dict[int, tuple], seconds: list[float]) -> bool:
     tops = {seed: tuple(name for name, _ in rows[:TOP]) for seed, rows in ranked.items()}
     modal, count = Counter(tops.values()).most_common(1)[0]
     share = count / len(tops)
@@ -87,6 +99,11 @@ def report(scenario: str, ranked: dict[int, list], seconds: list[float]) -> bool
     print(
         f"   top-{TOP} by parts alone (whichever magnets): {' > '.join(order)} at {agree}/{len(tops)} seeds "
         f"({100 * agree / len(tops):.0f}%)"
+    )
+    built, built_count = Counter(tried.values()).most_common(1)[0]
+    print(
+        f"   top-{TOP} as the build tries them (tied magnets the least turn of the handle first): "
+        f"{' > '.join(built)} at {built_count}/{len(tried)} seeds ({100 * built_count / len(tried):.0f}%)"
     )
     for name in modal:
         if name in values:
@@ -123,8 +140,8 @@ def main() -> None:
         f"ranking stability, known attachments, {args.robot}, seeds {seeds[0]}-{seeds[-1]} ({len(seeds)})\n"
     )
     for scenario in args.scenarios.split(","):
-        ranked, seconds = rankings(scenario, args.robot, seeds)
-        report(scenario, ranked, seconds)
+        ranked, tried, seconds = rankings(scenario, args.robot, seeds)
+        report(scenario, ranked, tried, seconds)
 
 
 if __name__ == "__main__":
