@@ -280,3 +280,24 @@ def inliers(r: np.ndarray, options: FitOptions) -> np.ndarray:
     """(n,) bool: residuals within ``options.inlier_sigmas`` robust sigmas (at least the loss floor)."""
     sigma = max(_lm.MAD_TO_SIGMA * float(np.median(np.abs(r))), options.loss_scale_floor)
     return np.abs(r) <= options.inlier_sigmas * sigma
+
+
+#: Points of the cloud and of each SQ's surface on which :func:`closer` compares two fits.
+CHALLENGE_POINTS = 1000
+
+
+def closer(challenger, incumbent, cloud: np.ndarray, sq_of) -> bool:
+    """Whether the fit ``challenger`` ``(theta, frame)`` (normalised, as the search keeps it) lies closer to
+    ``cloud`` (n, 3) [m] than ``incumbent``, by the symmetric Chamfer distance between the cloud and each SQ's
+    surface (``sq_of(theta, frame)``: the fit's Superquadric in the cloud's frame): points far from the SQ and
+    surface far from the points both count. Its samples have their own seed, so the fit's random stream (and
+    every later draw of it) is the same whichever fit wins."""
+    from . import _points
+    from .metrics import chamfer_distance
+
+    points = _points.subsample(cloud, CHALLENGE_POINTS, np.random.default_rng(0))
+    distance = [
+        chamfer_distance(sq_of(t, f).sample(CHALLENGE_POINTS, rng=0), points)
+        for t, f in (challenger, incumbent)
+    ]
+    return distance[0] < distance[1]

@@ -16,7 +16,8 @@
 7. Rescue: a fit whose residuals are well above rounding and correlated between neighbours (a local minimum,
    not noise), and whose minimum only one restart reached (``FitOptions.rescue_agreement``), is challenged
    by random-frame restarts. Real objects are no exact SQs: their residuals are always correlated, and the
-   agreement of the starts is what tells a well-explored minimum from an isolated one.
+   agreement of the starts is what tells a well-explored minimum from an isolated one. The rescue's fit is
+   taken only if its surface is also closer to the cloud both ways (symmetric Chamfer, :func:`._search.closer`).
 
 With a ``viewpoint`` (the camera centre of a single depth view), the view is completed by its mirror image
 through its rim's centre and the SQ's own surface is kept inside the silhouette and behind the measured depth
@@ -39,7 +40,6 @@ from . import _carving, _contain, _implicit, _init, _points, _search, _views
 from ._rotation import so3_exp
 from ._views import ViewOptions
 from .canonical import canonical
-from .metrics import chamfer_distance
 from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX, Superquadric
 
 Subsampling = Literal["auto", "random", "voxel"]
@@ -312,10 +312,9 @@ def fit(
             if rescued is not None:
                 challenger = _search.switch(*rescued, targets, box, options, partial=partial)
                 iterations += challenger[3]
-                # the rescue's search compares robust costs, under which a blob through part of the cloud
-                # (the rest down-weighted as outliers) can beat the right shape; it wins only if its surface
-                # is also closer to the cloud, both ways
-                if _closer(challenger[:2], (theta, frame), evaluation, centroid, size, basis):
+                # robust costs let a blob through part of the cloud win: it must also be closer, both ways
+                sq_of = lambda t, f: _to_superquadric(t, basis @ f, centroid, size, basis)  # noqa: E731
+                if _search.closer(challenger[:2], (theta, frame), evaluation, sq_of):
                     theta, frame, scale = challenger[:3]
 
     # Polish on the inliers of a fresh subsample, by plain least squares.
@@ -381,25 +380,6 @@ def fit(
         n_points=len(cloud),
         n_points_used=len(optimisation),
     )
-
-
-#: Points of the cloud and of each SQ's surface on which :func:`_closer` compares two fits.
-CHALLENGE_POINTS = 1000
-
-
-def _closer(challenger, incumbent, cloud, centroid, size, basis) -> bool:
-    """Whether the fit ``challenger`` ``(theta, frame)`` (normalised, as the search keeps it) lies closer to
-    ``cloud`` (n, 3) [m] than ``incumbent``, by the symmetric Chamfer distance between the cloud and each SQ's
-    surface: points far from the SQ and surface far from the points both count. Its samples have their own
-    seed, so the fit's random stream (and every later draw of it) is the same whichever fit wins."""
-    points = _points.subsample(cloud, CHALLENGE_POINTS, np.random.default_rng(0))
-    distance = [
-        chamfer_distance(
-            _to_superquadric(t, basis @ f, centroid, size, basis).sample(CHALLENGE_POINTS, rng=0), points
-        )
-        for t, f in (challenger, incumbent)
-    ]
-    return distance[0] < distance[1]
 
 
 def _to_superquadric(
