@@ -105,6 +105,9 @@ def report(scenario: str, ranked: dict[int, list], tried: dict[int, tuple], seco
         f"   top-{TOP} as the build tries them (tied magnets the least turn of the handle first): "
         f"{' > '.join(built)} at {built_count}/{len(tried)} seeds ({100 * built_count / len(tried):.0f}%)"
     )
+    for k in range(1, TOP):
+        same = sum(order[:k] == built[:k] for order in tried.values())
+        print(f"   its first {k} as built: at {same}/{len(tried)} seeds ({100 * same / len(tried):.0f}%)")
     for name in modal:
         if name in values:
             v = np.asarray(values[name])
