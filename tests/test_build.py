@@ -454,12 +454,32 @@ def test_a_build_stopped_by_sigterm_keeps_its_finished_attempts(tmp_path):
     assert "no attempts recorded" not in recorded and "attempt 1" in recorded, recorded
 
 
+#: Two more placements of each paper tool beside seed 0's, both robots (builds of a minute: `make test-long`).
+MORE_PLACEMENTS = [
+    pytest.param(robot, seed, marks=pytest.mark.long) for seed in (1, 2) for robot in ("Panda", "Sawyer")
+]
+
+
+def _hammer_cases():
+    """The hammer's placements; at seed 2 the Panda's B+D breaks too (18.7 N on its 10 N magnets when built
+    after B+C, 9.8 N when built first): its joint is a weld, not yet one that D's hook relieves (issue 15)."""
+    known_break = pytest.mark.xfail(
+        strict=True, reason="B+D breaks at this placement (18.7 N, 1.87x): the weld is not yet compliant"
+    )
+    cases = []
+    for case in MORE_PLACEMENTS:
+        robot, seed = case.values
+        marks = [*case.marks, known_break] if (robot, seed) == ("Panda", 2) else case.marks
+        cases.append(pytest.param(robot, seed, marks=marks))
+    return [("Panda", 0), ("Sawyer", 0), *cases]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
-def test_the_hammer_reproduces_the_paper(tmp_path, robot):
+@pytest.mark.parametrize(("robot", "seed"), _hammer_cases())
+def test_the_hammer_reproduces_the_paper(tmp_path, robot, seed):
     """Paper, section VI, known attachments: B+C ranks first and breaks on the blow; B+D, ranked second,
     drives the nail. Every attempt is really built and tested; nothing in the scene says which will fail."""
-    report = run_build("hammer", BuildOptions(robot=robot, seed=0, out_dir=tmp_path))
+    report = run_build("hammer", BuildOptions(robot=robot, seed=seed, out_dir=tmp_path))
     tried = [(a.construction, a.success) for a in report.attempts]
     assert tried == [(("B", "C"), False), (("B", "D"), True)], [
         (a.construction, a.reason) for a in report.attempts
@@ -489,10 +509,10 @@ def test_the_ur5e_builds_a_hammer_that_drives_the_nail(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
-def test_the_spatula_reproduces_the_paper(tmp_path, robot):
+@pytest.mark.parametrize(("robot", "seed"), [("Panda", 0), ("Sawyer", 0), *MORE_PLACEMENTS])
+def test_the_spatula_reproduces_the_paper(tmp_path, robot, seed):
     """Paper, section VI: B+D is tried first (both of D's magnets) and its like poles refuse; C+D works."""
-    report = run_build("spatula", BuildOptions(robot=robot, seed=0, out_dir=tmp_path))
+    report = run_build("spatula", BuildOptions(robot=robot, seed=seed, out_dir=tmp_path))
     constructions = [a.construction for a in report.attempts]
     assert constructions[0] == ("B", "D") and constructions[-1] == ("C", "D"), constructions
     assert report.success and report.constructions_tried == 2
@@ -501,11 +521,11 @@ def test_the_spatula_reproduces_the_paper(tmp_path, robot):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
-def test_the_spoon_reproduces_the_paper(tmp_path, robot):
+@pytest.mark.parametrize(("robot", "seed"), [("Panda", 0), ("Sawyer", 0), *MORE_PLACEMENTS])
+def test_the_spoon_reproduces_the_paper(tmp_path, robot, seed):
     """Paper, section VI: C, the closer-shaped scoop, has no magnets and is ruled out (e_att = inf); B+D,
     ranked first, carries beans out of the bowl at the first attempt."""
-    report = run_build("spoon", BuildOptions(robot=robot, seed=0, out_dir=tmp_path))
+    report = run_build("spoon", BuildOptions(robot=robot, seed=seed, out_dir=tmp_path))
     assert [(a.construction, a.success) for a in report.attempts] == [(("B", "D"), True)], [
         (a.construction, a.reason) for a in report.attempts
     ]
