@@ -69,7 +69,8 @@ a few mm thick lying flat) is listed instead.
 
 Seen whole: the same sets ranked again with every part's SQ fitted to 2,000 samples of its whole surface (the
 full-view fits above) instead of its single view: where the true construction still does not rank first,
-what fails is Algorithm 1's scoring of these parts against the library reference, not perception.
+what fails it is not the single view but the fits to these shapes and Algorithm 1's scoring of them against
+the library reference.
 
 Failures: per tool, the sets whose best construction is not the true one, the objects of their most common
 winners, and the median (e_shape, e_scale, 5 e_ratio) of the true construction beside the winner's (e_att is
