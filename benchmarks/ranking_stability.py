@@ -29,7 +29,7 @@ import numpy as np
 
 import toolmacgyver  # noqa: F401  (sets MUJOCO_GL before MuJoCo is imported)
 from toolmacgyver.build import BuildOptions, initial_scene, look, make_build_env, rank_seen
-from toolmacgyver.build.places import break_ties, held_turn, places
+from toolmacgyver.build.places import known_order
 from toolmacgyver.scenario import load_scenario
 from toolmacgyver.sweep import parse_seeds
 
@@ -42,7 +42,7 @@ def rankings(
     scenario: str, robot: str, seeds: list[int]
 ) -> tuple[dict[int, list], dict[int, tuple], list[float]]:
     """Per seed, the ranked (construction, e_const) list and the labels of the first :data:`TOP`
-    configurations in the order the build tries them (:func:`toolmacgyver.build.places.break_ties`: of
+    configurations in the order the build tries them (:func:`toolmacgyver.build.places.known_order`: of
     configurations of one construction whose e_const tie, the one needing the least turn of the handle
     first); and the seconds each look-and-rank took."""
     spec = load_scenario(scenario)
@@ -59,9 +59,7 @@ def rankings(
             ranking = rank_seen(spec, env, seen, "known", rng=rng)
             seconds.append(time.perf_counter() - start)
             ranked[seed] = [(_label(c), float(c.e_const)) for c in ranking]
-            order = break_ties(
-                ranking[: 2 * TOP], lambda c, seen=seen: held_turn(env, places(seen, c, "known")[0])
-            )
+            order = known_order(env, seen, ranking[: 2 * TOP])
             tried[seed] = tuple(_label(c) for _, c in order[:TOP])
     finally:
         env.close()

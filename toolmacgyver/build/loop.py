@@ -25,7 +25,7 @@ import numpy as np
 from .attempt import Candidate, StageHook, plan_attempt, run_attempt
 from .options import BuildOptions
 from .outputs import AttemptLog, write_summary
-from .places import break_ties, found_magnets, held_turn, places, places_to_try
+from .places import found_magnets, known_order, places_to_try
 from .records import Attempt, BuildReport
 from .scene import initial_scene, look, make_build_env, rank_seen
 
@@ -210,7 +210,7 @@ class _Run:
             return list(enumerate(self.ranking))
         if self.options.predict != "off":
             self.predict()
-        ordered = break_ties(self.ranking, lambda c: held_turn(env, places(self.seen, c, "known")[0]))
+        ordered = known_order(env, self.seen, self.ranking)
         if self.options.predict == "order":
             ordered = by_prediction(ordered, self.predictions)
         if self.options.predict != "off":

@@ -260,3 +260,9 @@ def break_ties(ranking, turn) -> list[tuple[int, Any]]:
         out += run
         i = j
     return out
+
+
+def known_order(env, seen, ranking) -> list[tuple[int, Any]]:
+    """The order the build tries a known-attachment ``ranking`` in: :func:`break_ties` with each
+    configuration's :func:`held_turn` at its one place, read in ``env`` from the ``seen`` parts."""
+    return break_ties(ranking, lambda c: held_turn(env, places(seen, c, "known")[0]))
