@@ -28,6 +28,7 @@ from .outputs import AttemptLog, write_summary
 from .places import found_magnets, known_order, places_to_try
 from .records import Attempt, BuildReport
 from .scene import initial_scene, look, make_build_env, rank_seen
+from .substitute import choose, run_whole_attempt, whole_candidates
 
 
 def run_build(
@@ -133,6 +134,10 @@ class _Run:
         #: and the rank indices in the order the build tries them.
         self.predictions: dict[int, Any] = {}
         self.predicted_order: list[int] = []
+        #: With ``options.predict``: every part imagined used whole (best first), and the one tried before
+        #: the constructions (``"order"`` only; None when none is predicted to do better than them).
+        self.wholes: list = []
+        self.substitute = None
 
     def lap(self, stage: str, *, parts: tuple[tuple[str, float], ...] = ()) -> None:
         """Time ``stage`` since the last lap, and report it (but the whole loop's) as its ``parts``, each
@@ -168,6 +173,7 @@ class _Run:
             self.planning,
             interrupted,
             self.prediction_rows(),
+            [c.to_dict() for c in self.wholes],
         )
         write_summary(done)
         return done
@@ -190,7 +196,12 @@ class _Run:
             hooks.on_ranking(self.ranking)
         limit = options.attempt_budget(self.spec.build.max_attempts)
         with self.log:
-            for rank_index, construction in self.order(env):
+            ordered = self.order(env)
+            if self.substitute is not None:
+                self.try_whole(env, self.substitute)
+                if self.attempts[-1].success:
+                    ordered = []
+            for rank_index, construction in ordered:
                 if not math.isfinite(construction.e_const) or len(self.attempts) >= limit:
                     break  # the rest have a part without magnets (e_att = inf): nothing to attach
                 self.try_places(env, rank_index, construction, limit=limit)
@@ -216,8 +227,11 @@ class _Run:
         if self.options.predict != "off":
             self.predicted_order = [i for i, c in ordered if i in self.predictions]
             if self.hooks.on_prediction is not None:
+                first = (
+                    [] if self.substitute is None else [(None, self.substitute, self.substitute.prediction)]
+                )
                 self.hooks.on_prediction(
-                    [(i, self.ranking[i], self.predictions[i]) for i in self.predicted_order]
+                    first + [(i, self.ranking[i], self.predictions[i]) for i in self.predicted_order]
                 )
         return ordered
 
@@ -238,12 +252,23 @@ class _Run:
                     told,
                     density=self.options.density,
                 )
+        # substitute or construct: every part imagined used whole
+        wholes = whole_candidates(task, self.spec.fixture, self.seen.clouds, density=self.options.density)
+        best, scored = choose(wholes, self.ranking, self.predictions, seed=self.options.seed)
+        self.wholes = scored + [c for c in wholes if c.part not in {s.part for s in scored}]
+        if self.options.predict == "order":
+            self.substitute = best
         self.lap("predict")
 
     def prediction_rows(self) -> list[dict[str, Any]]:
         """The predictions as records, in the order the build tries them: ``rank`` (1-based), ``parts``,
         ``magnets`` and the prediction."""
         rows = []
+        if self.substitute is not None:
+            rows.append(
+                {"rank": None, "parts": [self.substitute.part], "magnets": [], "substitute": True}
+                | self.substitute.to_dict()
+            )
         for index in self.predicted_order:
             construction, prediction = self.ranking[index], self.predictions[index]
             rows.append(
@@ -255,6 +280,24 @@ class _Run:
                 }
             )
         return rows
+
+    def try_whole(self, env, candidate) -> None:
+        """Try ``candidate`` (a :class:`~toolmacgyver.build.substitute.WholeCandidate`): the part used whole."""
+        hooks = self.hooks
+        if hooks.on_attempt_start is not None:
+            hooks.on_attempt_start(len(self.attempts), candidate)
+        attempt = run_whole_attempt(
+            env,
+            self.spec,
+            candidate,
+            seed=self.options.seed,
+            index=len(self.attempts),
+            on_stage=hooks.on_stage,
+        )
+        self.log.append(attempt)
+        self.attempts.append(attempt)
+        if hooks.on_attempt is not None:
+            hooks.on_attempt(attempt)
 
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,

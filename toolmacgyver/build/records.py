@@ -91,6 +91,9 @@ class BuildReport:
     predictions: list[dict[str, Any]] = field(default_factory=list)
     """With ``--predict``: each construction predicted, in the order the build tries them (rank, parts,
     magnets, prediction)."""
+    wholes: list[dict[str, Any]] = field(default_factory=list)
+    """With ``--predict``: each part imagined used whole as the tool (tool substitution), best first (part,
+    substitution score when scored, prediction)."""
 
     @property
     def success(self) -> bool:
@@ -143,6 +146,7 @@ class BuildReport:
                 "seconds": self.seconds,
                 "interrupted": self.interrupted,
                 "predictions": self.predictions,
+                "wholes": self.wholes,
             }
         )
 

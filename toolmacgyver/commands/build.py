@@ -143,8 +143,8 @@ def run(args: argparse.Namespace) -> int:
         if not quiet:
             mark = "SUCCESS" if attempt.success else "failed "
             say(
-                f"attempt {attempt.index + 1}: {'+'.join(attempt.construction)} (rank {attempt.rank + 1}, "
-                f"place {attempt.plan + 1}) {mark} {attempt.reason}  [{attempt.seconds.get('total', 0):.0f} s]"
+                f"attempt {attempt.index + 1}: {'+'.join(attempt.construction)} ({_tried_as(attempt)}) "
+                f"{mark} {attempt.reason}  [{attempt.seconds.get('total', 0):.0f} s]"
             )
         else:
             say(
@@ -236,3 +236,10 @@ def _both(first, second):
         second(*args)
 
     return both
+
+
+def _tried_as(attempt) -> str:
+    """``rank R, place P`` of a construction's attempt; ``used whole`` for a part used as the tool."""
+    if attempt.rank < 0:
+        return "used whole"
+    return f"rank {attempt.rank + 1}, place {attempt.plan + 1}"

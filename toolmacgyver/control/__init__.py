@@ -12,6 +12,7 @@ Every motion returns a :class:`MotionResult`; physical failures (unreachable, re
 ``ok=False`` with a reason, never exceptions.
 """
 
+from ._tool import WholeTool as WholeTool
 from .arm import Arm as Arm
 from .attach_planning import held_attachment as held_attachment
 from .attach_planning import plan_pick_for_attach as plan_pick_for_attach
@@ -60,6 +61,7 @@ __all__ = [
     "MotionResult",
     "Pose",
     "Status",
+    "WholeTool",
     "attach",
     "close_gripper",
     "controller_config_path",

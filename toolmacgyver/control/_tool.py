@@ -1,11 +1,15 @@
 """What the tool tests share: is the tool in the hand and whole, the peak magnet loads over an interval, and
-the geometry of the parts joined to the handle."""
+the geometry of the parts joined to the handle (or of the head of a part used whole as the tool)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import trimesh
 
 from ..sim.boundary import ToolEnv
+from ._common import _part_pose
 from .arm import CLOSE, Arm
 from .grasping import part_world_mesh
 from .motions import move_to
@@ -20,11 +24,54 @@ LIFT_CLEAR_MIN = 0.05
 LIFT_CLEAR_SPEED = 0.15
 
 
+@dataclass(frozen=True)
+class WholeTool:
+    """A part used whole as the tool (tool substitution, paper section IV): its head is the side of a plane
+    through ``point`` (3,) [m] with normal ``normal`` (3,), both in the part's frame, that the normal points
+    to; the hand holds the other side, the handle. The build sets ``env.whole_tool`` to one after the
+    scene's reset, and the tests then read the head from it instead of from the parts joined to the handle."""
+
+    part: str
+    point: np.ndarray
+    normal: np.ndarray
+
+    def head_vertices(self, env: ToolEnv) -> np.ndarray:
+        """The vertices (n, 3) [m, world] of the part's mesh cut by the plane, on the head's side: its own
+        vertices there and those of the cut (a box's corners alone would leave a blade cut at its heel as
+        one edge)."""
+        pose = _part_pose(env, self.part)
+        mesh = part_world_mesh(env, self.part)
+        vertices = trimesh.intersections.slice_faces_plane(
+            np.asarray(mesh.vertices),
+            np.asarray(mesh.faces),
+            plane_normal=pose.rotation @ self.normal,
+            plane_origin=pose.apply(self.point[None])[0],
+        )[0]
+        return np.asarray(vertices)
+
+
+def whole_tool(env: ToolEnv, handle_part: str) -> WholeTool | None:
+    """The :class:`WholeTool` the hand uses when it is ``handle_part``, else None."""
+    whole = getattr(env, "whole_tool", None)
+    return whole if whole is not None and whole.part == handle_part else None
+
+
+def head_vertices(env: ToolEnv, handle_part: str) -> np.ndarray:
+    """The tool's head, as mesh vertices (n, 3) [m, world]: the parts joined to ``handle_part``, or the head
+    of the part used whole (:class:`WholeTool`)."""
+    whole = whole_tool(env, handle_part)
+    if whole is not None:
+        return whole.head_vertices(env)
+    heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
+    return np.vstack([part_world_mesh(env, p).vertices for p in heads])
+
+
 def holding_tool(env: ToolEnv, arm: Arm, handle_part: str, record) -> MotionResult | None:
-    """A failed result when the hand does not hold ``handle_part`` or nothing is joined to it, else None."""
+    """A failed result when the hand does not hold ``handle_part`` or nothing is joined to it (unless it is
+    used whole, :class:`WholeTool`), else None."""
     if arm.held != handle_part:
         return record.result(Status.GRASP_FAILED, f"the hand holds {arm.held}, not the handle {handle_part}")
-    if len(tool_parts(env, handle_part)) < 2:
+    if whole_tool(env, handle_part) is None and len(tool_parts(env, handle_part)) < 2:
         return record.result(Status.BROKE, f"nothing is joined to the handle {handle_part}")
     return None
 
@@ -64,7 +111,10 @@ def take_up(env: ToolEnv, arm: Arm, handle_part: str, record) -> MotionResult | 
 
 
 def intact(env: ToolEnv, handle_part: str) -> bool:
-    """No magnet joint broke since the reset and something is still joined to the handle."""
+    """No magnet joint broke since the reset and something is still joined to the handle (or it is used
+    whole, :class:`WholeTool`)."""
+    if whole_tool(env, handle_part) is not None:
+        return env.tool_intact()
     return env.tool_intact() and len(tool_parts(env, handle_part)) > 1
 
 
@@ -98,10 +148,10 @@ class PeakLoads:
 
 
 def head_geometry(env: ToolEnv, handle_part: str, grip: np.ndarray):
-    """The blade (the parts joined to the handle): its vertices (n, 3) in the world, the handle's direction
-    (3,) from the grip towards the blade, and the blade's thinnest axis (3,) (its face normal)."""
-    heads = [p for p in tool_parts(env, handle_part) if p != handle_part]
-    points = np.vstack([part_world_mesh(env, p).vertices for p in heads])
+    """The blade (the parts joined to the handle, :func:`head_vertices`): its vertices (n, 3) in the world,
+    the handle's direction (3,) from the grip towards the blade, and the blade's thinnest axis (3,) (its face
+    normal)."""
+    points = head_vertices(env, handle_part)
     centroid = points.mean(axis=0)
     handle = centroid - grip
     handle /= np.linalg.norm(handle)

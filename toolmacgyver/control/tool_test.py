@@ -32,8 +32,7 @@ import numpy as np
 
 from .. import rotations
 from ._common import _part_pose
-from ._tool import PeakLoads, holding_tool, intact, take_up
-from .grasping import part_world_mesh
+from ._tool import PeakLoads, head_vertices, holding_tool, intact, take_up, whole_tool
 from .motions import CLOSE, Arm, MotionResult, Status, move_to
 from .pose import Pose
 from .primitives import tool_parts
@@ -114,8 +113,8 @@ class HeldTool:
         self.site = arm.site_pose
         self.part = _part_pose(env, handle)
         self.part_from_site = self.part.inverse().compose(self.site)
-        self.heads = [p for p in tool_parts(env, handle) if p != handle]
-        world = np.vstack([part_world_mesh(env, p).vertices for p in self.heads])
+        self.heads = [p for p in tool_parts(env, handle) if p != handle] or [handle]  # or used whole
+        world = head_vertices(env, handle)
         self.head_points = self.part.inverse().apply(world)
         grip = self.part.inverse().apply(self.site.position)
         axis = self.head_points.mean(axis=0) - grip
@@ -236,7 +235,8 @@ def run_tool_test(test: ToolTest, env, handle_part: str, *, arm: Arm | None = No
     )
     if failed:
         return failed
-    if len(tool_parts(env, handle_part)) < 2:  # the joint let go while the tool was lifted clear
+    if whole_tool(env, handle_part) is None and len(tool_parts(env, handle_part)) < 2:
+        # the joint let go while the tool was lifted clear
         return judge(test, env, handle_part, record, {})
     tool = HeldTool(env, arm, handle_part)
     context = test.prepare(env, tool)

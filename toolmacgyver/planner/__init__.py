@@ -27,6 +27,7 @@ from .scoring import permutations as permutations
 from .scoring import relative_scale as relative_scale
 from .substitution import Substitute as Substitute
 from .substitution import SubstitutionRanking as SubstitutionRanking
+from .substitution import cut_at_change as cut_at_change
 from .substitution import rank_substitutes as rank_substitutes
 from .substitution import split_at_change as split_at_change
 from .topk import best_assignments as best_assignments

@@ -186,7 +186,23 @@ SPLIT_SLICES = 40
 
 def split_at_change(points: ArrayLike) -> list[np.ndarray]:
     """A part's cloud (n, 3) [m] as two components, to score it as a whole tool (:func:`rank_substitutes`):
-    cut across its long axis where its width changes, as a handle meets a head, a bowl or a blade.
+    cut across its long axis where its width changes (:func:`cut_at_change`), as a handle meets a head, a
+    bowl or a blade. The first component is the one behind the cut's ``axis``.
+
+    Raises
+    ------
+    InputError
+        For fewer than 8 points or a cloud that is not (n, 3) and finite.
+    """
+    points = np.asarray(points, dtype=float)
+    point, axis = cut_at_change(points)
+    ahead = (points - point) @ axis >= 0.0
+    return [points[~ahead], points[ahead]]
+
+
+def cut_at_change(points: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Where :func:`split_at_change` cuts a part's cloud (n, 3) [m]: a point (3,) [m] on its long axis and
+    the unit axis (3,), the plane's normal, so the cut is the plane through the point square to the axis.
 
     The width of each of :data:`SPLIT_SLICES` slices along the long (first principal) axis is the 95th
     percentile of the points' distance from that axis; the cut is where a width profile of two constant
@@ -221,4 +237,4 @@ def split_at_change(points: ArrayLike) -> list[np.ndarray]:
         for k in range(lo, SPLIT_SLICES - lo + 1)
     ]
     cut = edges[lo + int(np.argmin(costs))]
-    return [points[along < cut], points[along >= cut]]
+    return centre + cut * axis, axis

@@ -6,7 +6,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from .tool import DEFAULT_DENSITY, imagine
+from .tool import DEFAULT_DENSITY, ImaginedTool, imagine, imagine_whole
 
 #: A prediction of success is trusted to reorder the ranking only with this much margin (peak joint load at
 #: most this fraction of the rating), the margin asked of a holding joint: the imagined blow's peak loads
@@ -89,3 +89,29 @@ def predict(
     else:
         result = task.load_predict()(tool, fixture)
     return Prediction(result.works, result.margin, result.reason, round(time.perf_counter() - start, 3))
+
+
+def predict_whole(
+    task, fixture, part: str, cloud, *, density: float = DEFAULT_DENSITY
+) -> tuple[Prediction, ImaginedTool]:
+    """Predict whether ``part``, used whole as the tool (tool substitution), passes ``task``'s test on
+    ``fixture``: imagined held by either side of where its perceived ``cloud`` (n, 3) [m] changes width
+    (:func:`~toolmacgyver.predict.tool.imagine_whole`); the better way round (predicted to work, with
+    margin first, then unknown, then to fail) and its imagined tool. A task without a predictor, or whose
+    predictor imagines joined tools only, gives ``works=None``."""
+    start = time.perf_counter()
+    if task.predict is None:
+        tool = imagine_whole(part, cloud, density=density)[0]
+        result = Prediction(None, reason=f"task {task.name!r} has no predictor")
+    else:
+        predictor = task.load_predict()
+        tried = [(predictor(tool, fixture), tool) for tool in imagine_whole(part, cloud, density=density)]
+        result, tool = max(tried, key=lambda pair: _preference(pair[0]))
+    seconds = round(time.perf_counter() - start, 3)
+    return Prediction(result.works, result.margin, result.reason, seconds), tool
+
+
+def _preference(prediction: Prediction) -> tuple[int, int]:
+    """Predicted to work with margin, without, unknown, to fail (:attr:`Prediction.priority` among those)."""
+    rank = {True: 2, None: 1, False: 0}[prediction.works]
+    return rank, -prediction.priority

@@ -40,13 +40,16 @@ class ImaginedJoint:
 
     ``point`` (3,) [m] where the magnets meet; ``axis`` (3,) the head's outward magnet axis there (the handle's
     is its opposite); ``rating`` [N] the weaker magnet's strength (None: not known); ``like_poles``: the told
-    polarities are the same, so the magnets repel and the joint cannot be made (None: not known).
+    polarities are the same, so the magnets repel and the joint cannot be made (None: not known). ``rigid``:
+    no joint at all, the handle and the head are one part used whole (:func:`imagine_whole`), cut at
+    ``point`` square to ``axis``, which points from the handle to the head.
     """
 
     point: np.ndarray
     axis: np.ndarray
     rating: float | None
     like_poles: bool | None
+    rigid: bool = False
 
 
 def columns(points: np.ndarray, cell: float = COLUMN_CELL) -> tuple[np.ndarray, np.ndarray]:
@@ -198,6 +201,42 @@ def imagine(
         ImaginedJoint(target_point, target_axis, rating, like),
         density,
     )
+
+
+def imagine_whole(
+    part: str, cloud: np.ndarray, *, density: float = DEFAULT_DENSITY
+) -> tuple[ImaginedTool, ImaginedTool]:
+    """A part used whole as the tool (tool substitution), imagined both ways it can be held: its perceived
+    ``cloud`` (n, 3) [m] cut where its width changes (:func:`toolmacgyver.planner.cut_at_change`, as a handle
+    meets a bowl or a head), held by one side and working with the other, each way round. The two sides are
+    named ``"PART:handle"`` and ``"PART:head"``; nothing moves them (``placed`` is the identity) and the
+    joint between them is ``rigid``.
+
+    Raises
+    ------
+    InputError
+        For a cloud of fewer than 8 points or not (n, 3) and finite.
+    """
+    from ..planner import cut_at_change
+
+    points = np.asarray(cloud, dtype=float)
+    point, axis = cut_at_change(points)
+    ahead = (points - point) @ axis >= 0.0
+    tools = []
+    for head_side, towards_head in ((ahead, axis), (~ahead, -axis)):
+        handle, head = f"{part}:handle", f"{part}:head"
+        still = (np.eye(3), np.zeros(3))
+        tools.append(
+            ImaginedTool(
+                handle,
+                head,
+                {handle: points[~head_side], head: points[head_side]},
+                {handle: still, head: still},
+                ImaginedJoint(point, towards_head, None, False, rigid=True),
+                density,
+            )
+        )
+    return tools[0], tools[1]
 
 
 def _rotation_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -75,6 +75,8 @@ class ToolEnv(Protocol):
     control_freq: float
     #: Called as ``callback(env, info)`` after every step.
     step_callbacks: list[Callable[[Any, dict], None]]
+    #: A part used whole as the tool (:class:`toolmacgyver.control.WholeTool`), or None; reset clears it.
+    whole_tool: Any
 
     @property
     def mj_model(self) -> mujoco.MjModel:

@@ -122,6 +122,9 @@ class ToolConstructionEnv(ManipulationEnv):
         self.parts: dict[str, PartObject] = {}
         self.magnets = scene_model.magnet_system(self.scenario)
         self.magnet_events_this_step: list = []
+        #: A part used whole as the tool (tool substitution, :class:`toolmacgyver.control.WholeTool`), set
+        #: by the build after a reset and cleared by every reset; None when the tool is joined from parts.
+        self.whole_tool = None
         self._cameras: dict = {}
         #: Called as ``callback(env, info)`` after every ``step`` (recorders, progress displays).
         self.step_callbacks: list = []
@@ -217,6 +220,7 @@ class ToolConstructionEnv(ManipulationEnv):
         self.magnets.reset(data)
         self.grasp_assist.reset(data)
         self._gripper_closing = False
+        self.whole_tool = None
         data.xfrc_applied[:] = 0.0
         if not self.deterministic_reset:
             for pid, part in self.parts.items():
@@ -265,10 +269,13 @@ class ToolConstructionEnv(ManipulationEnv):
     def _check_success(self) -> bool:
         """The fixture's check (the task's: nail driven, beans carried ...) with the tool in one piece: no magnet
         joint broke since the reset, even one that snapped back (magnets still touching re-engage at once); a
-        task that ``needs_engaged_joint`` also needs a joint engaged, so that a built tool did it."""
+        task that ``needs_engaged_joint`` also needs a joint engaged, so that a built tool did it (or a part used
+        whole as the tool, :attr:`whole_tool`)."""
         data = self.mj_data
         if not (self.fixture.success(data) and self.tool_intact()):
             return False
+        if self.whole_tool is not None:
+            return True
         return not self.tool_task.needs_engaged_joint or bool(self.magnets.engaged_mask().any())
 
     def _has_tendon_equality(self) -> bool:

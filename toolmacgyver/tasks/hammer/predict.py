@@ -66,6 +66,10 @@ def predict_strike(tool, nail) -> Prediction:
     ``margin``: ``load`` (peak pull-off load [N]), ``rating`` [N], ``ratio``, ``nail_depth`` [m],
     ``lever`` [m] (the aim's distance from the joint across the blow).
     """
+    if tool.joint.rigid:
+        return Prediction(
+            None, {}, "a part used whole is not imagined for the strike (only joined tools are)"
+        )
     # aimed as the real test aims, by the parts' corners (the real one reads its meshes' vertices)
     head, handle = tool.corners(tool.head), tool.corners(tool.handle)
     normal, face, axis = strike_face(head, handle, tool.grip, tool.joint.point)

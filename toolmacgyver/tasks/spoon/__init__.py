@@ -18,6 +18,8 @@ from .. import ToolTask, register
 
 #: Fraction of a bowl's volume that loosely poured spheres can fill (random loose packing is about 0.55).
 BEAN_PACKING = 0.5
+#: The test dips the scoop pitched this much [deg] towards the drag (see :mod:`.motion`).
+SCOOP_PITCH_DEG = 35.0
 
 
 @dataclass(frozen=True, kw_only=True)

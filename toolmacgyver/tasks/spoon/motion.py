@@ -10,6 +10,7 @@ from ...control.motions import Arm, MotionResult
 from ...control.pose import Pose
 from ...control.tool_test import HeldTool, Stage, ToolTest, run_tool_test
 from ...sim.boundary import ToolEnv
+from . import SCOOP_PITCH_DEG
 
 #: The scoop enters the bowl pitched SCOOP_PITCH_DEG [deg] towards the drag (its far rim low, its opening
 #: facing the beans), its back SCOOP_BACK_MARGIN [m] inside the bowl's near wall and its lowest point
@@ -18,7 +19,6 @@ from ...sim.boundary import ToolEnv
 #: in LEVEL_STEPS equal turns, rising LEVEL_RISE [m] on the way, and lifts SCOOP_LIFT [m], all at SCOOP_SPEED
 #: [m/s]. Levelling in one straight move swung the rim down through the heap: 8 N on the 8 N joint of a
 #: Sawyer's spoon, which broke (measured); in four rising turns, 6 N.
-SCOOP_PITCH_DEG = 35.0
 SCOOP_BACK_MARGIN = 0.008
 SCOOP_PAST = 0.01
 SCOOP_CLEARANCE = 0.016  # 14 mm ploughed deeper: 8.0-8.2 N on the 8 N joint in still air (measured), 16: 2 N
