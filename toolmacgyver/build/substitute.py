@@ -28,6 +28,9 @@ from .attempt import StageHook, _Stages
 from .records import Attempt
 from .scene import reset_scene
 
+#: Fewest points a side keeps for its fit once the band at the cut is left out (:func:`scored`).
+MIN_SIDE_POINTS = 50
+
 
 @dataclass(frozen=True)
 class WholeCandidate:
@@ -124,16 +127,24 @@ def choose(candidates: list[WholeCandidate], ranking, predictions: dict[int, Any
 
 
 def scored(candidate: WholeCandidate, ranking, *, seed: int) -> WholeCandidate:
-    """``candidate`` with its substitution score O_S^eq against the ranking's reference components."""
+    """``candidate`` with its substitution score O_S^eq against the ranking's reference components, its two
+    sides fitted without the slice of the part on either side of the cut: the cut is placed to within one of
+    :data:`toolmacgyver.planner.substitution.SPLIT_SLICES` slices, so that band may hold the other side's end
+    (a handle's stub on a blade), which would make the blade's superquadric as thick as the handle."""
     from dataclasses import replace
 
     from ..planner import rank_substitutes
+    from ..planner.substitution import SPLIT_SLICES
 
+    point, axis = candidate.cut
+    sides = (candidate.handle, candidate.head)
+    along = [(side - point) @ axis for side in sides]
+    band = float(np.ptp(np.concatenate(along))) / SPLIT_SLICES
+    trimmed = [side[np.abs(a) >= band] for side, a in zip(sides, along, strict=True)]
+    if any(len(side) < MIN_SIDE_POINTS for side in trimmed):
+        trimmed = list(sides)  # a side no longer than the band: fit it whole
     result = rank_substitutes(
-        list(ranking.reference),
-        {candidate.part: [candidate.handle, candidate.head]},
-        weights=ranking.weights,
-        rng=seed,
+        list(ranking.reference), {candidate.part: trimmed}, weights=ranking.weights, rng=seed
     )
     return replace(candidate, score=float(result[0].score))
 
