@@ -12,8 +12,9 @@ sweep with ``--predict-log`` builds in the ranking's order and logs the predicti
 every construction the ranking alone tries (its first-attempt column is then the ranking's).
 
 Prints, per (scenario, robot): builds, first physical attempt successful, a working tool, median physical
-attempts; then the confusion matrix of every physical attempt (rows: predicted works / fails / nothing said;
-columns: the attempt worked / failed) and the accuracy over attempts something was predicted of; then the
+attempts, and how many builds used a part whole (tool substitution) at their first attempt; then the
+confusion matrix of every physical attempt (rows: predicted works / fails / nothing said; columns: the
+attempt worked / failed) and the accuracy over attempts something was predicted of; then the
 median and largest prediction time per build [s] (the build's ``predict`` stage: every construction
 imagined and tested). Issue 20's targets: first attempt >= 90%, accuracy >= 90%, <= 20 s per build.
 """
@@ -73,6 +74,11 @@ def markdown(groups) -> str:
     return "\n".join(lines)
 
 
+def used_whole(attempt: dict) -> bool:
+    """Whether a sweep record's attempt used one part as the tool (its construction names one part)."""
+    return "+" not in attempt["construction"]
+
+
 def load(folder: Path) -> list[dict]:
     runs = folder / "runs.jsonl"
     if not runs.is_file():
@@ -98,18 +104,20 @@ def main() -> None:
     groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
     for run in runs:  # records from before the mode was recorded are --predict ones
         mode = run["attachments"] + predict_suffix(run.get("predict", "order"))
-        groups[(run["scenario"], run["robot"], mode)].append(run)
+        groups[(run.get("scenario_name") or run["scenario"], run["robot"], mode)].append(run)
     print(
-        f"{'scenario':10} {'robot':7} {'mode':18} {'builds':>6} {'first ok':>9} {'working':>8} "
-        f"{'attempts (median)':>18}"
+        f"{'scenario':18} {'robot':7} {'mode':18} {'builds':>6} {'first ok':>9} {'working':>8} "
+        f"{'attempts (median)':>18} {'whole first':>11}"
     )
     for (scenario, robot, mode), group in sorted(groups.items()):
         first = sum(r["first_success"] == 1 for r in group)
         working = sum(bool(r["success"]) for r in group)
         attempts = statistics.median(r["n_attempts"] for r in group)
+        whole = sum(bool(r["attempts"]) and used_whole(r["attempts"][0]) for r in group)
         n = len(group)
         print(
-            f"{scenario:10} {robot:7} {mode:18} {n:6d} {first:5d}/{n:<3d} {working:4d}/{n:<3d} {attempts:18g}"
+            f"{scenario:18} {robot:7} {mode:18} {n:6d} {first:5d}/{n:<3d} {working:4d}/{n:<3d} {attempts:18g} "
+            f"{whole:7d}/{n:<3d}"
         )
     confusion: Counter = Counter()
     judged: Counter = Counter()  # the attempts whose outcome says something of the tool itself
@@ -119,7 +127,7 @@ def main() -> None:
             predicted = (attempt.get("predicted") or {}).get("works")
             key = ({True: "works", False: "fails", None: "nothing said"}[predicted], bool(attempt["success"]))
             confusion[key] += 1
-            by_scenario[run["scenario"]][key] += 1
+            by_scenario[run.get("scenario_name") or run["scenario"]][key] += 1
             if attempt["category"] in TOOL_OUTCOMES:
                 judged[key] += 1
     for title, counts in (

@@ -37,6 +37,7 @@ def test_the_one_piece_turner_is_used_at_the_first_attempt(tmp_path):
     assert summary["attempts"][0]["construction"] == ["E"] and summary["wholes"] == report.wholes
 
 
+@pytest.mark.long  # a perception and a ranking: make test-long
 def test_without_the_prediction_the_paper_s_construction_is_built():
     """The ranking alone knows nothing of substitutes: the build tries constructions (B + D first)."""
     from toolmacgyver.build import loop

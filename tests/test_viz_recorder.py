@@ -352,6 +352,7 @@ def test_the_first_examples_write_their_recording_and_picture(tmp_path, script, 
 
 
 @pytest.mark.slow
+@pytest.mark.long  # 33 s of perceiving and drawing; make test-long
 def test_the_ranking_example_draws_a_panel_for_each_of_its_best_constructions(tmp_path):
     from toolmacgyver.viz.ranking_picture import (
         CHART_SIZE,
