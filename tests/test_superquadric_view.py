@@ -70,7 +70,7 @@ def test_carving_samples_lie_on_the_surface_and_its_jacobian_matches_finite_diff
         [np.log([0.5, 0.8, 1.2]), [0.7, 1.3], 0.3 * rng.normal(size=3), [0.2, -0.3], 0.1 * rng.normal(size=3)]
     )[None]
     frames = np.eye(3)[None]
-    samples, _ = _carving.surface_samples(theta, frames)
+    samples = _carving.surface_samples(theta, frames)
     sq = Superquadric(
         scales=np.exp(theta[0, :3]),
         exponents=theta[0, 3:5],
@@ -80,7 +80,7 @@ def test_carving_samples_lie_on_the_surface_and_its_jacobian_matches_finite_diff
     )
     assert np.abs(sq.log_inside_outside(samples[0])).max() < SURFACE_TOL
     truth = np.concatenate([np.log([0.6, 0.6, 1.0]), [1.0, 1.0], np.zeros(8)])[None]
-    surface, _ = _carving.surface_samples(truth, frames)
+    surface = _carving.surface_samples(truth, frames)
     camera = np.array([0.3, -0.2, -6.0])
     carving = _carving.view_carving(surface[0][surface[0][:, 2] < 0], camera, margin=0.05)
     r, jac = carving.residual(theta, frames, jacobian=True)

@@ -51,65 +51,87 @@ _ETA, _OMEGA = _grid()
 _CE, _SE, _CW, _SW = np.cos(_ETA), np.sin(_ETA), np.cos(_OMEGA), np.sin(_OMEGA)
 
 
-def _signed_power(base: np.ndarray, exponent: np.ndarray) -> np.ndarray:
-    return np.sign(base) * np.abs(base) ** exponent
-
-
 def _log_abs(base: np.ndarray) -> np.ndarray:
     """log |base|, finite (a huge negative number at 0, where it multiplies a 0 power)."""
     return np.log(np.maximum(np.abs(base), 1e-300))
 
 
+# |.| and sign of the grid's fixed trigonometric factors, once: C(u)^e = sign(cos u) |cos u|^e (Barr 1981)
+(_ABS_CE, _ABS_SE, _ABS_CW, _ABS_SW) = (np.abs(v) for v in (_CE, _SE, _CW, _SW))
+(_SIGN_CE, _SIGN_SE, _SIGN_CW, _SIGN_SW) = (np.sign(v) for v in (_CE, _SE, _CW, _SW))
 _LOG_CE, _LOG_SE, _LOG_CW, _LOG_SW = (_log_abs(v) for v in (_CE, _SE, _CW, _SW))
 
 
-def surface_samples(
-    theta: np.ndarray, frames: np.ndarray, *, jacobian: bool = False
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """(B, m, 3) points of the SQs (B, 13) in reference frames (B, 3, 3) at the fixed (eta, omega) grid, and
-    their derivatives (B, 13, m, 3) w.r.t. theta (analytic)."""
-    batch = len(theta)
+@dataclass(frozen=True, eq=False)
+class _Samples:
+    """The SQs' (B, m, 3) samples in their own frames (``local``) and in the fit's frame (``world``), with
+    what the Jacobian needs of them."""
+
+    world: np.ndarray
+    local: np.ndarray
+    rotation: np.ndarray  # (B, 3, 3) R0 exp([w]x)
+    right_jacobian: np.ndarray  # (B, 3, 3) Jr(w)
+    d_e1: np.ndarray  # (B, m, 3) d local / d e1
+    d_e2: np.ndarray  # (B, m, 2) d local_xy / d e2
+    d_taper: np.ndarray  # (B, m, 2) d local_x / d Kx, d local_y / d Ky
+
+
+def _samples(theta: np.ndarray, frames: np.ndarray, rotation=None) -> _Samples:
+    """The SQs (B, 13) in frames (B, 3, 3) at the fixed (eta, omega) grid; ``rotation``: their
+    ``so3_exp_and_right_jacobian`` if already known (the radial residual shares it)."""
     a = np.exp(theta[:, _implicit.SLICE_LOG_SCALES])
     e1, e2 = theta[:, 3:4], theta[:, 4:5]
-    ce, zeta = _signed_power(_CE[None], e1), _signed_power(_SE[None], e1)
-    cw, sw = _signed_power(_CW[None], e2), _signed_power(_SW[None], e2)
-    fx_raw, fy_raw = 1.0 + theta[:, 8:9] * zeta, 1.0 + theta[:, 9:10] * zeta
+    ce, zeta = _SIGN_CE * _ABS_CE**e1, _SIGN_SE * _ABS_SE**e1
+    cw, sw = _SIGN_CW * _ABS_CW**e2, _SIGN_SW * _ABS_SW**e2
+    kx, ky = theta[:, 8:9], theta[:, 9:10]
+    fx_raw, fy_raw = 1.0 + kx * zeta, 1.0 + ky * zeta
     fx, fy = np.maximum(fx_raw, _implicit.TAPER_FLOOR), np.maximum(fy_raw, _implicit.TAPER_FLOOR)
     bx, by = a[:, 0:1] * ce * cw, a[:, 1:2] * ce * sw  # before the taper
     local = np.stack([bx * fx, by * fy, a[:, 2:3] * zeta], axis=-1)  # (B, m, 3)
-    exp_w, jr = so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
-    rotation = frames @ exp_w
-    samples = local @ np.swapaxes(rotation, 1, 2) + theta[:, None, _implicit.SLICE_TRANSLATION]
-    if not jacobian:
-        return samples, None
-    m = local.shape[1]
-    dlocal = np.zeros((batch, 8, m, 3))  # log a1..a3, e1, e2, (rotation apart), Kx, Ky
-    dlocal[:, 0, :, 0] = local[..., 0]
-    dlocal[:, 1, :, 1] = local[..., 1]
-    dlocal[:, 2, :, 2] = local[..., 2]
+    exp_w, jr = (
+        rotation if rotation is not None else so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
+    )
+    rot = frames @ exp_w
+    world = local @ np.swapaxes(rot, 1, 2) + theta[:, None, _implicit.SLICE_TRANSLATION]
     tx, ty = fx_raw > _implicit.TAPER_FLOOR, fy_raw > _implicit.TAPER_FLOOR
     dce, dzeta = ce * _LOG_CE, zeta * _LOG_SE
-    dlocal[:, 3, :, 0] = a[:, 0:1] * cw * (dce * fx + ce * np.where(tx, theta[:, 8:9] * dzeta, 0.0))
-    dlocal[:, 3, :, 1] = a[:, 1:2] * sw * (dce * fy + ce * np.where(ty, theta[:, 9:10] * dzeta, 0.0))
-    dlocal[:, 3, :, 2] = a[:, 2:3] * dzeta
-    dlocal[:, 4, :, 0] = bx * _LOG_CW * fx
-    dlocal[:, 4, :, 1] = by * _LOG_SW * fy
-    dlocal[:, 6, :, 0] = np.where(tx, bx * zeta, 0.0)
-    dlocal[:, 7, :, 1] = np.where(ty, by * zeta, 0.0)
-    jac = np.empty((batch, _implicit.N_PARAMS, m, 3))
-    shape_rows = [0, 1, 2, 3, 4, 8, 9]
-    jac[:, shape_rows] = dlocal[:, [0, 1, 2, 3, 4, 6, 7]] @ np.swapaxes(rotation, 1, 2)[:, None]
-    # rotation: R exp([J_r d]x) L ~ R (L + (J_r d) x L), so d S / d w_k = R ((J_r e_k) x L).
-    lx, ly, lz = local[..., 0], local[..., 1], local[..., 2]
-    turned = np.empty((batch, 3, m, 3))
-    for k in range(3):
-        ax, ay, az = (jr[:, i, k, None] for i in range(3))
-        turned[:, k, :, 0] = ay * lz - az * ly
-        turned[:, k, :, 1] = az * lx - ax * lz
-        turned[:, k, :, 2] = ax * ly - ay * lx
-    jac[:, _implicit.SLICE_ROTVEC] = turned @ np.swapaxes(rotation, 1, 2)[:, None]
-    jac[:, _implicit.SLICE_TRANSLATION] = np.eye(3)[None, :, None, :]
-    return samples, jac
+    d_e1 = np.stack(
+        [
+            a[:, 0:1] * cw * (dce * fx + ce * np.where(tx, kx * dzeta, 0.0)),
+            a[:, 1:2] * sw * (dce * fy + ce * np.where(ty, ky * dzeta, 0.0)),
+            a[:, 2:3] * dzeta,
+        ],
+        axis=-1,
+    )
+    d_e2 = np.stack([bx * _LOG_CW * fx, by * _LOG_SW * fy], axis=-1)
+    d_taper = np.stack([np.where(tx, bx * zeta, 0.0), np.where(ty, by * zeta, 0.0)], axis=-1)
+    return _Samples(world, local, rot, jr, d_e1, d_e2, d_taper)
+
+
+def surface_samples(theta: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """(B, m, 3) points of the SQs (B, 13) in reference frames (B, 3, 3) at the fixed (eta, omega) grid."""
+    return _samples(theta, frames).world
+
+
+def _chain(s: _Samples, grad: np.ndarray) -> np.ndarray:
+    """(B, 13, k, m) d r / d theta of residuals r (k per sample) from their (B, k, m, 3) gradients w.r.t. the
+    samples (fit frame), by the chain rule through the samples' parametric form: in the SQ's frame
+    g = R^T grad, so that d r / d (shape) = g . d local / d (shape), d r / d w = Jr^T (local x g) (from
+    R exp([Jr d]x) L ~ R (L + (Jr d) x L)) and d r / d t = grad."""
+    g = grad @ s.rotation[:, None]  # row vectors: grad^T R = (R^T grad)^T
+    gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
+    lx, ly, lz = (s.local[:, None, :, i] for i in range(3))
+    batch, k, m, _ = grad.shape
+    jac = np.empty((batch, _implicit.N_PARAMS, k, m))
+    jac[:, 0], jac[:, 1], jac[:, 2] = gx * lx, gy * ly, gz * lz
+    d1, d2, dk = s.d_e1[:, None], s.d_e2[:, None], s.d_taper[:, None]
+    jac[:, 3] = gx * d1[..., 0] + gy * d1[..., 1] + gz * d1[..., 2]
+    jac[:, 4] = gx * d2[..., 0] + gy * d2[..., 1]
+    jac[:, 8], jac[:, 9] = gx * dk[..., 0], gy * dk[..., 1]
+    turned = np.stack([ly * gz - lz * gy, lz * gx - lx * gz, lx * gy - ly * gx], axis=-1)
+    jac[:, _implicit.SLICE_ROTVEC] = np.moveaxis(turned @ s.right_jacobian[:, None], -1, 1)
+    jac[:, _implicit.SLICE_TRANSLATION] = np.moveaxis(grad, -1, 1)
+    return jac
 
 
 def _bilinear(image: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,12 +192,13 @@ class ViewCarving:
         return grid, depth, local
 
     def residual(
-        self, theta: np.ndarray, frames: np.ndarray, *, jacobian: bool
+        self, theta: np.ndarray, frames: np.ndarray, *, jacobian: bool, rotation=None
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """(B, 2m) non-negative residuals of SQs (B, 13) in frames (B, 3, 3), and their Jacobian
-        (B, 13, 2m), analytic (the distance transform is interpolated bilinearly, and so is its slope)."""
-        samples, d_samples = surface_samples(theta, frames, jacobian=jacobian)
-        grid, depth, local = self._project(samples)
+        (B, 13, 2m), analytic (the distance transform is interpolated bilinearly, and so is its slope).
+        ``rotation``: ``so3_exp_and_right_jacobian`` of the rotation vectors, if already computed."""
+        s = _samples(theta, frames, rotation)
+        grid, depth, local = self._project(s.world)
         distance, slope = _bilinear(self.outside, grid)
         cells = np.clip(np.rint(grid).astype(int), 0, np.array(self.front.shape) - 1)
         front = self.front[cells[..., 0], cells[..., 1]]
@@ -186,23 +209,14 @@ class ViewCarving:
         # d grid / d local: (1 / (z cell)) [[1, 0, -u/z], [0, 1, -v/z]]; the residual distance * z.
         free = local[..., 2] > MIN_DEPTH
         inv = np.where(free, 1.0 / (depth * self.cell), 0.0)
-        d_lateral = np.empty(local.shape)
-        d_lateral[..., 0] = depth * slope[..., 0] * inv
-        d_lateral[..., 1] = depth * slope[..., 1] * inv
-        d_lateral[..., 2] = (
-            np.where(free, distance, 0.0)
-            - depth * inv * (slope[..., 0] * local[..., 0] + slope[..., 1] * local[..., 1]) / depth
+        grad = np.zeros((len(theta), 2, *local.shape[1:]))  # (B, lateral | gap, m, 3), camera axes
+        grad[:, 0, :, :2] = slope * (depth * inv)[..., None]
+        grad[:, 0, :, 2] = np.where(free, distance, 0.0) - inv * (
+            slope[..., 0] * local[..., 0] + slope[..., 1] * local[..., 1]
         )
-        d_lateral = d_lateral @ self.axes.T  # to the fit's frame
-        d_gap = np.where((gap > 0.0) & free, -1.0, 0.0)[..., None] * self.axes[:, 2]
-        jac = np.concatenate(
-            [
-                np.einsum("bpmi,bmi->bpm", d_samples, d_lateral),
-                np.einsum("bpmi,bmi->bpm", d_samples, d_gap),
-            ],
-            axis=2,
-        )
-        return r, jac
+        grad[:, 1, :, 2] = np.where((gap > 0.0) & free, -1.0, 0.0)
+        jac = _chain(s, grad @ self.axes.T)  # to the fit's frame
+        return r, jac.reshape(len(theta), _implicit.N_PARAMS, -1)
 
 
 @dataclass(frozen=True, eq=False)

@@ -86,7 +86,12 @@ def rotations(theta: np.ndarray, r0: np.ndarray) -> np.ndarray:
 
 
 def radial_residual(
-    theta: np.ndarray, r0: np.ndarray, points_t: np.ndarray, *, jacobian: bool = True
+    theta: np.ndarray,
+    r0: np.ndarray,
+    points_t: np.ndarray,
+    *,
+    jacobian: bool = True,
+    rotation: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Radial residuals of points to B superquadrics, and their Jacobian w.r.t. ``theta``.
 
@@ -103,6 +108,9 @@ def radial_residual(
         Points [m], world frame, transposed.
     jacobian : bool
         Whether to compute the Jacobian.
+    rotation : ((B, 3, 3), (B, 3, 3)) float or None
+        ``so3_exp_and_right_jacobian`` of the rotation vectors, if already computed (shared with another
+        term of the same SQs); computed here if None.
 
     Returns
     -------
@@ -116,7 +124,7 @@ def radial_residual(
     e1, e2 = theta[:, 3, None], theta[:, 4, None]
     k = np.zeros((batch, 3, 1))  # (Kx, Ky, 0): the taper acts on x and y only
     k[:, :2, 0] = theta[:, SLICE_TAPER]
-    exp_w, jr = so3_exp_and_right_jacobian(theta[:, SLICE_ROTVEC])
+    exp_w, jr = so3_exp_and_right_jacobian(theta[:, SLICE_ROTVEC]) if rotation is None else rotation
     rot = r0 @ exp_w
     d = points_t[None, :, :] - theta[:, SLICE_TRANSLATION, None]  # (B, 3, n)
     p = np.swapaxes(rot, 1, 2) @ d  # R^T d

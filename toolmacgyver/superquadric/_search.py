@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import _carving, _implicit, _init, _lm
+from ._rotation import so3_exp_and_right_jacobian
 from .model import EXPONENT_MAX, EXPONENT_MIN, TAPER_MAX
 
 if TYPE_CHECKING:
@@ -54,14 +55,18 @@ def residual(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """(B, n [+ c]) residuals: radial distances of the surface points, then the carving's (0 where the SQ
     keeps out of the free space), and their Jacobian (B, 13, n [+ c])."""
-    r, jac = _implicit.radial_residual(theta, frames, targets.surface.T, jacobian=jacobian)
+    # both terms turn the SQs by the same exp([w]x): with a carving, it is computed once for the two
+    rotation = (
+        None if targets.carving is None else so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
+    )
+    r, jac = _implicit.radial_residual(theta, frames, targets.surface.T, jacobian=jacobian, rotation=rotation)
     if targets.weights is not None:
         r = r * targets.weights
         if jacobian:
             jac = jac * targets.weights
     if targets.carving is None:
         return r, jac
-    r_view, jac_view = targets.carving.residual(theta, frames, jacobian=jacobian)
+    r_view, jac_view = targets.carving.residual(theta, frames, jacobian=jacobian, rotation=rotation)
     r = np.concatenate([r, r_view], axis=1)
     if jacobian:
         jac = np.concatenate([jac, jac_view], axis=2)
