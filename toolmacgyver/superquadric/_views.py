@@ -24,6 +24,12 @@ from . import _carving, _implicit, _search
 
 VOXEL_SEARCH_STEPS = 12
 """Bisection steps on the voxel size that brings the occupied voxels to the budget."""
+RELEASE_PROBE_ITERATIONS = 3
+"""Iterations of the polish without the mirrored points (:func:`release`) before it must already show the
+release ratio's gain to go on: where the view shows an exact SQ the drop is immediate (the two views of 64
+real-part views that were released: ratio 0.29 and 0.42 after 2 iterations, 0.24 and 0.43 after 10), on a real
+part it is slow and never reaches the ratio (the 62 others: at least 0.71 after 3 iterations, 0.50 after 10).
+The probe saves about 7 of the polish's 10 iterations on nearly every real view."""
 
 
 _VIEW_ONLY = frozenset(
@@ -140,18 +146,29 @@ def release(theta, frame, r_eval, polish_set, eval_t, targets, box, options):
     """The mirror is a guess about the hidden side; where the data can tell, they win: a polish without the
     mirrored points (the carving kept) is kept if it brings the observed points' median |r| below
     ``ViewOptions.release_ratio`` times the mirrored fit's (an SQ the view shows exactly, not a real part
-    whose visible side several shapes fit about as well)."""
-    released, _ = _search.solve(
-        frame[None],
-        _search.Targets(polish_set, targets.carving),
-        theta[None],
-        box,
-        options,
-        max_iterations=options.polish_iterations,
-        robust=False,
-    )
-    r_new, _ = _implicit.radial_residual(released.theta, frame[None], eval_t, jacobian=False)
-    its = int(released.iterations[0])
-    if np.median(np.abs(r_new[0])) <= options.view.release_ratio * np.median(np.abs(r_eval)):
-        return released.theta[0], r_new, _search.inliers(r_new[0], options), its
-    return theta, r_eval[None], _search.inliers(r_eval, options), its
+    whose visible side several shapes fit about as well).
+
+    The polish is probed first (:data:`RELEASE_PROBE_ITERATIONS`) and goes on to its full
+    ``polish_iterations`` only if the probe already passes that test."""
+    target = options.view.release_ratio * np.median(np.abs(r_eval))
+    probe = min(RELEASE_PROBE_ITERATIONS, options.polish_iterations)
+    released, its = theta, 0
+    for iterations in (probe, options.polish_iterations - probe):
+        if iterations <= 0:
+            break
+        solved, _ = _search.solve(
+            frame[None],
+            _search.Targets(polish_set, targets.carving),
+            released[None],
+            box,
+            options,
+            max_iterations=iterations,
+            robust=False,
+        )
+        released, its = solved.theta[0], its + int(solved.iterations[0])
+        r_new, _ = _implicit.radial_residual(released[None], frame[None], eval_t, jacobian=False)
+        if not np.median(np.abs(r_new[0])) <= target:
+            return theta, r_eval[None], _search.inliers(r_eval, options), its
+        if solved.converged[0]:
+            break
+    return released, r_new, _search.inliers(r_new[0], options), its
