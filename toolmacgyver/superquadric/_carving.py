@@ -34,6 +34,10 @@ GAP_CELLS = 2
 """Cells of the silhouette's dilation before a sample counts as outside it."""
 MAX_CELLS = 64
 """The silhouette spans at most this many cells (coarser for a dense view: the grid stays small)."""
+CROP_CELLS = GAP_CELLS + 2
+"""The silhouette's morphology (closing, hole filling, the gap's dilation) runs on its bounding box grown by
+this many cells: the closing's one, the gap's, and one more of background so the box's rim stays connected
+(so the result is that of the whole grid)."""
 PAD_EXTENTS = 1.0
 """The image grid reaches this many silhouette extents beyond the silhouette on every side."""
 MIN_DEPTH = 1e-3
@@ -227,6 +231,7 @@ class _Image:
     local: np.ndarray  # (n, 3) camera-axes coordinates of the outline points
     index: np.ndarray  # (n, 2) their cells
     occupied: np.ndarray  # (H, W) the filled silhouette
+    box: tuple[slice, slice]  # the cells within CROP_CELLS of it
 
 
 def _projected(outline: np.ndarray, camera: np.ndarray):
@@ -256,10 +261,16 @@ def _image(outline: np.ndarray, camera: np.ndarray) -> _Image | None:
     origin = image.min(axis=0) - pad
     shape = np.ceil((image.max(axis=0) + pad - origin) / cell).astype(int) + 1
     index = np.clip(np.floor((image - origin) / cell).astype(int), 0, shape - 1)
+    # the morphology runs on the silhouette's box (the padding is empty), the same result at a fraction of
+    # the grid; the distance transform alone needs all of it
+    box = tuple(
+        slice(max(lo - CROP_CELLS, 0), min(hi + CROP_CELLS + 1, side))
+        for lo, hi, side in zip(index.min(axis=0), index.max(axis=0), shape, strict=True)
+    )
     occupied = np.zeros(tuple(shape), dtype=bool)
     occupied[index[:, 0], index[:, 1]] = True
-    occupied = ndimage.binary_fill_holes(ndimage.binary_closing(occupied, iterations=1))
-    return _Image(axes, origin, cell, local, index, occupied)
+    occupied[box] = ndimage.binary_fill_holes(ndimage.binary_closing(occupied[box], iterations=1))
+    return _Image(axes, origin, cell, local, index, occupied, box)
 
 
 def view_carving(outline: np.ndarray, camera: np.ndarray, *, margin: float) -> ViewCarving | None:
@@ -271,7 +282,8 @@ def view_carving(outline: np.ndarray, camera: np.ndarray, *, margin: float) -> V
     near = np.full(image.occupied.shape, np.inf)
     np.minimum.at(near, (image.index[:, 0], image.index[:, 1]), image.local[:, 2])
     front = np.where(np.isfinite(near), near - margin, -np.inf)
-    gap = ndimage.binary_dilation(image.occupied, iterations=GAP_CELLS)
+    gap = image.occupied.copy()
+    gap[image.box] = ndimage.binary_dilation(image.occupied[image.box], iterations=GAP_CELLS)
     outside = ndimage.distance_transform_edt(~gap) * image.cell
     return ViewCarving(camera, image.axes, image.origin, image.cell, outside, front)
 
