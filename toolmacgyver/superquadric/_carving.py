@@ -201,6 +201,11 @@ class ViewCarving:
         """(B, 2m) non-negative residuals of SQs (B, 13) in frames (B, 3, 3), and their Jacobian
         (B, 13, 2m), analytic (the distance transform is interpolated bilinearly, and so is its slope).
         ``rotation``: ``so3_exp_and_right_jacobian`` of the rotation vectors, if already computed."""
+        r, jac = self.deferred_residual(theta, frames, rotation=rotation)
+        return r, jac() if jacobian else None
+
+    def deferred_residual(self, theta: np.ndarray, frames: np.ndarray, *, rotation=None):
+        """:meth:`residual` with its Jacobian as a callable, evaluated only if asked for."""
         s = _samples(theta, frames, rotation)
         grid, depth, local = self._project(s.world)
         distance, slope = _bilinear(self.outside, grid)
@@ -208,19 +213,21 @@ class ViewCarving:
         front = self.front[cells[..., 0], cells[..., 1]]
         gap = front - depth
         r = np.concatenate([distance * depth, np.maximum(gap, 0.0)], axis=1)
-        if not jacobian:
-            return r, None
-        # d grid / d local: (1 / (z cell)) [[1, 0, -u/z], [0, 1, -v/z]]; the residual distance * z.
-        free = local[..., 2] > MIN_DEPTH
-        inv = np.where(free, 1.0 / (depth * self.cell), 0.0)
-        grad = np.zeros((len(theta), 2, *local.shape[1:]))  # (B, lateral | gap, m, 3), camera axes
-        grad[:, 0, :, :2] = slope * (depth * inv)[..., None]
-        grad[:, 0, :, 2] = np.where(free, distance, 0.0) - inv * (
-            slope[..., 0] * local[..., 0] + slope[..., 1] * local[..., 1]
-        )
-        grad[:, 1, :, 2] = np.where((gap > 0.0) & free, -1.0, 0.0)
-        jac = _chain(s, grad @ self.axes.T)  # to the fit's frame
-        return r, jac.reshape(len(theta), _implicit.N_PARAMS, -1)
+
+        def jacobian() -> np.ndarray:
+            # d grid / d local: (1 / (z cell)) [[1, 0, -u/z], [0, 1, -v/z]]; the residual distance * z.
+            free = local[..., 2] > MIN_DEPTH
+            inv = np.where(free, 1.0 / (depth * self.cell), 0.0)
+            grad = np.zeros((len(theta), 2, *local.shape[1:]))  # (B, lateral | gap, m, 3), camera axes
+            grad[:, 0, :, :2] = slope * (depth * inv)[..., None]
+            grad[:, 0, :, 2] = np.where(free, distance, 0.0) - inv * (
+                slope[..., 0] * local[..., 0] + slope[..., 1] * local[..., 1]
+            )
+            grad[:, 1, :, 2] = np.where((gap > 0.0) & free, -1.0, 0.0)
+            jac = _chain(s, grad @ self.axes.T)  # to the fit's frame
+            return jac.reshape(len(theta), _implicit.N_PARAMS, -1)
+
+        return r, jacobian
 
 
 @dataclass(frozen=True, eq=False)

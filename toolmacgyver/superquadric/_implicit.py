@@ -21,6 +21,8 @@ with ``R = R0 @ exp([w]x)`` around a fixed reference rotation ``R0`` (no gimbal 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ._rotation import so3_exp, so3_exp_and_right_jacobian
@@ -93,6 +95,19 @@ def radial_residual(
     jacobian: bool = True,
     rotation: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Radial residuals of points to B superquadrics, and their Jacobian w.r.t. ``theta``: see
+    :func:`deferred_radial_residual`, whose Jacobian this evaluates at once (if ``jacobian``)."""
+    r, jac = deferred_radial_residual(theta, r0, points_t, rotation=rotation)
+    return r, jac() if jacobian else None
+
+
+def deferred_radial_residual(
+    theta: np.ndarray,
+    r0: np.ndarray,
+    points_t: np.ndarray,
+    *,
+    rotation: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
     """Radial residuals of points to B superquadrics, and their Jacobian w.r.t. ``theta``.
 
     Arrays are component-major (a row per coordinate or parameter), so that every operation below runs on
@@ -106,8 +121,6 @@ def radial_residual(
         Reference rotations; the SQ rotation is ``r0 @ exp([w]x)``.
     points_t : (3, n) float
         Points [m], world frame, transposed.
-    jacobian : bool
-        Whether to compute the Jacobian.
     rotation : ((B, 3, 3), (B, 3, 3)) float or None
         ``so3_exp_and_right_jacobian`` of the rotation vectors, if already computed (shared with another
         term of the same SQs); computed here if None.
@@ -116,8 +129,9 @@ def radial_residual(
     -------
     r : (B, n) float
         Signed radial distance [m], positive outside.
-    jac : (B, 13, n) float or None
-        ``d r / d theta``, parameter-major.
+    jac : callable
+        ``jac()`` is the (B, 13, n) float ``d r / d theta``, parameter-major, from the residuals' intermediate
+        results: a solver that rejects the step never pays for it.
     """
     batch = len(theta)
     a = np.exp(theta[:, SLICE_LOG_SCALES, None])  # (B, 3, 1)
@@ -144,9 +158,13 @@ def radial_residual(
     e = np.exp(-np.maximum(h_raw, H_MIN))
     rho = np.sqrt(np.einsum("bin,bin->bn", d, d))
     r = rho * (1.0 - e)
-    if not jacobian:
-        return r, None
+    return r, lambda: _jacobian(
+        batch, a, k, jr, rot, d, p, pz, f_raw, f, u, q, big_l, g, big_a, log_f, h_raw, e, rho
+    )
 
+
+def _jacobian(batch, a, k, jr, rot, d, p, pz, f_raw, f, u, q, big_l, g, big_a, log_f, h_raw, e, rho):
+    """(B, 13, n) Jacobian of :func:`deferred_radial_residual` from its intermediate results."""
     # W = d H / d l (l = 0.5 log q) = (va wx, va wy, vz): products of the weights of the two log-sum-exps,
     # w = d G / d (Lx, Ly) and v = d log F / d (A, Lz); kept as logs for the exponent derivatives.
     log_va = big_a - log_f
@@ -164,7 +182,7 @@ def radial_residual(
     kf = k[:, :2] * inv_a3f
     ch_kf = np.einsum("bin,bin->bn", ch[:, :2], kf)
 
-    jac = np.empty((batch, N_PARAMS, r.shape[1]))
+    jac = np.empty((batch, N_PARAMS, rho.shape[1]))
     # log scales: d log u_i / d log a_i = -1; via the taper, d log u_x / d log a3 = kf_x p_z.
     np.negative(ch, out=jac[:, SLICE_LOG_SCALES])
     jac[:, 2] += ch_kf * pz[:, 0]
@@ -187,4 +205,4 @@ def radial_residual(
     # translation: d p / d t = -R^T and d rho / d t = -d / rho.
     scale_d = (1.0 - e) / np.maximum(rho, 1e-300)
     jac[:, SLICE_TRANSLATION] = -(scale_d[:, None, :] * d) - rot @ grad
-    return r, jac
+    return jac

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ResidualFn = Callable[[np.ndarray, bool], tuple[np.ndarray, np.ndarray | None]]
+ResidualFn = Callable[[np.ndarray, bool], tuple[np.ndarray, "np.ndarray | Callable[[], np.ndarray] | None"]]
+"""``fun(theta, jacobian) -> (r, J)``; J may be deferred (a callable that returns it), so that a rejected
+step costs only the residuals."""
 
 MAD_TO_SIGMA = 1.4826
 CAUCHY_TUNING = 2.385
@@ -79,7 +81,8 @@ def solve(
     Parameters
     ----------
     fun : callable
-        ``fun(theta (B, p), jacobian: bool) -> (r (B, n), J (B, p, n) or None)``; J is parameter-major.
+        ``fun(theta (B, p), jacobian: bool) -> (r (B, n), J (B, p, n) or None)``; J is parameter-major, and
+        may be given as a callable that returns it (evaluated only for an accepted step).
     theta0 : (B, p) float
         Starting points (clipped into the bounds).
     lower, upper : (p,) float
@@ -106,6 +109,7 @@ def solve(
         none = np.zeros(batch, dtype=bool)
         return LMResult(theta, cauchy_cost(r, np.inf), np.inf, np.zeros(batch, dtype=int), ~none, none)
     r, jac = fun(theta, True)
+    jac = _evaluated(jac)
     scale = (
         float(np.clip(robust_scale(r, scale_columns).min(), scale_floor, scale_ceiling)) if robust else np.inf
     )
@@ -136,8 +140,9 @@ def solve(
         stalled = active & ~accept & (lam >= LAMBDA_MAX)
         iterations += active
         if accept.all():
-            theta, r, jac, cost = candidate, r_new, jac_new, cost_new
+            theta, r, jac, cost = candidate, r_new, _evaluated(jac_new), cost_new
         elif accept.any():
+            jac_new = _evaluated(jac_new)
             theta[accept], r[accept], jac[accept] = candidate[accept], r_new[accept], jac_new[accept]
             cost[accept] = cost_new[accept]
         lam = np.where(
@@ -158,3 +163,8 @@ def solve(
         if not active.any():
             break
     return LMResult(theta, cost, scale, iterations, converged, dropped)
+
+
+def _evaluated(jac):
+    """The Jacobian of a :data:`ResidualFn`, evaluated if it was deferred."""
+    return jac() if callable(jac) else jac

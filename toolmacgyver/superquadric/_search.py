@@ -7,6 +7,7 @@ clearly below the incumbent (``SWITCH_GAIN``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -55,22 +56,34 @@ def residual(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """(B, n [+ c]) residuals: radial distances of the surface points, then the carving's (0 where the SQ
     keeps out of the free space), and their Jacobian (B, 13, n [+ c])."""
+    r, jac = deferred_residual(theta, frames, targets)
+    return r, jac() if jacobian else None
+
+
+def deferred_residual(
+    theta: np.ndarray, frames: np.ndarray, targets: Targets
+) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
+    """:func:`residual`, with its Jacobian as a callable (evaluated only for a step the solver keeps)."""
     # both terms turn the SQs by the same exp([w]x): with a carving, it is computed once for the two
     rotation = (
         None if targets.carving is None else so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
     )
-    r, jac = _implicit.radial_residual(theta, frames, targets.surface.T, jacobian=jacobian, rotation=rotation)
+    r, radial_jac = _implicit.deferred_radial_residual(theta, frames, targets.surface.T, rotation=rotation)
     if targets.weights is not None:
         r = r * targets.weights
-        if jacobian:
-            jac = jac * targets.weights
     if targets.carving is None:
-        return r, jac
-    r_view, jac_view = targets.carving.residual(theta, frames, jacobian=jacobian, rotation=rotation)
-    r = np.concatenate([r, r_view], axis=1)
-    if jacobian:
-        jac = np.concatenate([jac, jac_view], axis=2)
-    return r, jac
+        view_jac = None
+    else:
+        r_view, view_jac = targets.carving.deferred_residual(theta, frames, rotation=rotation)
+        r = np.concatenate([r, r_view], axis=1)
+
+    def jacobian() -> np.ndarray:
+        jac = radial_jac()
+        if targets.weights is not None:
+            jac = jac * targets.weights
+        return jac if view_jac is None else np.concatenate([jac, view_jac()], axis=2)
+
+    return r, jacobian
 
 
 def bounds(options: FitOptions, *, radius: float, partial: bool) -> Bounds:
@@ -98,8 +111,9 @@ def residual_fn(frames: np.ndarray, targets: Targets) -> _lm.ResidualFn:
     """``fun(theta, jacobian)`` of :func:`residual` to SQs in (B, 3, 3) reference frames."""
     targets = Targets(np.ascontiguousarray(targets.surface), targets.carving, targets.weights)
 
-    def fun(theta: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        return residual(theta, frames, targets, jacobian=jacobian)
+    def fun(theta: np.ndarray, jacobian: bool):
+        r, jac = deferred_residual(theta, frames, targets)
+        return r, jac if jacobian else None
 
     return fun
 
