@@ -60,56 +60,69 @@ def _log_abs(base: np.ndarray) -> np.ndarray:
     return np.log(np.maximum(np.abs(base), 1e-300))
 
 
-# |.| and sign of the grid's fixed trigonometric factors, once: C(u)^e = sign(cos u) |cos u|^e (Barr 1981)
-(_ABS_CE, _ABS_SE, _ABS_CW, _ABS_SW) = (np.abs(v) for v in (_CE, _SE, _CW, _SW))
-(_SIGN_CE, _SIGN_SE, _SIGN_CW, _SIGN_SW) = (np.sign(v) for v in (_CE, _SE, _CW, _SW))
+# |.|, sign and log |.| of the grid's fixed trigonometric factors (cos eta, sin eta, cos omega, sin omega),
+# once: C(u)^e = sign(cos u) |cos u|^e (Barr 1981), all four powers in one call
+_ABS = np.abs(np.stack([_CE, _SE, _CW, _SW]))
+_SIGN = np.sign(np.stack([_CE, _SE, _CW, _SW]))
 _LOG_CE, _LOG_SE, _LOG_CW, _LOG_SW = (_log_abs(v) for v in (_CE, _SE, _CW, _SW))
 
 
 @dataclass(frozen=True, eq=False)
 class _Samples:
     """The SQs' (B, m, 3) samples in their own frames (``local``) and in the fit's frame (``world``), with
-    what the Jacobian needs of them."""
+    what their derivatives (:meth:`shape_derivatives`) need."""
 
     world: np.ndarray
     local: np.ndarray
     rotation: np.ndarray  # (B, 3, 3) R0 exp([w]x)
     right_jacobian: np.ndarray  # (B, 3, 3) Jr(w)
-    d_e1: np.ndarray  # (B, m, 3) d local / d e1
-    d_e2: np.ndarray  # (B, m, 2) d local_xy / d e2
-    d_taper: np.ndarray  # (B, m, 2) d local_x / d Kx, d local_y / d Ky
+    scales: np.ndarray  # (B, 3) a
+    taper: np.ndarray  # (B, 2) Kx, Ky
+    powers: np.ndarray  # (B, 4, m) C(eta)^e1, S(eta)^e1, C(omega)^e2, S(omega)^e2
+    factors: np.ndarray  # (B, 2, m) taper factors f_x, f_y, held at the floor
+    tapered: np.ndarray  # (B, 2, m) bool: not held
+
+    def shape_derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(B, m, 3) d local / d e1, (B, m, 2) d local_xy / d e2 and (B, m, 2) d local_x / d Kx,
+        d local_y / d Ky."""
+        a, (kx, ky) = self.scales, self.taper[:, :, None].transpose(1, 0, 2)
+        ce, zeta, cw, sw = self.powers.transpose(1, 0, 2)
+        fx, fy = self.factors.transpose(1, 0, 2)
+        tx, ty = self.tapered.transpose(1, 0, 2)
+        bx, by = a[:, 0:1] * ce * cw, a[:, 1:2] * ce * sw  # before the taper
+        dce, dzeta = ce * _LOG_CE, zeta * _LOG_SE
+        d_e1 = np.stack(
+            [
+                a[:, 0:1] * cw * (dce * fx + ce * np.where(tx, kx * dzeta, 0.0)),
+                a[:, 1:2] * sw * (dce * fy + ce * np.where(ty, ky * dzeta, 0.0)),
+                a[:, 2:3] * dzeta,
+            ],
+            axis=-1,
+        )
+        d_e2 = np.stack([bx * _LOG_CW * fx, by * _LOG_SW * fy], axis=-1)
+        d_taper = np.stack([np.where(tx, bx * zeta, 0.0), np.where(ty, by * zeta, 0.0)], axis=-1)
+        return d_e1, d_e2, d_taper
 
 
 def _samples(theta: np.ndarray, frames: np.ndarray, rotation=None) -> _Samples:
     """The SQs (B, 13) in frames (B, 3, 3) at the fixed (eta, omega) grid; ``rotation``: their
     ``so3_exp_and_right_jacobian`` if already known (the radial residual shares it)."""
     a = np.exp(theta[:, _implicit.SLICE_LOG_SCALES])
-    e1, e2 = theta[:, 3:4], theta[:, 4:5]
-    ce, zeta = _SIGN_CE * _ABS_CE**e1, _SIGN_SE * _ABS_SE**e1
-    cw, sw = _SIGN_CW * _ABS_CW**e2, _SIGN_SW * _ABS_SW**e2
-    kx, ky = theta[:, 8:9], theta[:, 9:10]
-    fx_raw, fy_raw = 1.0 + kx * zeta, 1.0 + ky * zeta
-    fx, fy = np.maximum(fx_raw, _implicit.TAPER_FLOOR), np.maximum(fy_raw, _implicit.TAPER_FLOOR)
-    bx, by = a[:, 0:1] * ce * cw, a[:, 1:2] * ce * sw  # before the taper
-    local = np.stack([bx * fx, by * fy, a[:, 2:3] * zeta], axis=-1)  # (B, m, 3)
+    exponents = theta[:, [3, 3, 4, 4], None]  # e1 for eta's factors, e2 for omega's
+    powers = _SIGN * _ABS**exponents
+    ce, zeta, cw, sw = powers.transpose(1, 0, 2)
+    taper = theta[:, _implicit.SLICE_TAPER]
+    raw = 1.0 + taper[:, :, None] * zeta[:, None]  # (B, 2, m)
+    factors = np.maximum(raw, _implicit.TAPER_FLOOR)
+    local = np.stack(
+        [a[:, 0:1] * ce * cw * factors[:, 0], a[:, 1:2] * ce * sw * factors[:, 1], a[:, 2:3] * zeta], axis=-1
+    )  # (B, m, 3)
     exp_w, jr = (
         rotation if rotation is not None else so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
     )
     rot = frames @ exp_w
     world = local @ np.swapaxes(rot, 1, 2) + theta[:, None, _implicit.SLICE_TRANSLATION]
-    tx, ty = fx_raw > _implicit.TAPER_FLOOR, fy_raw > _implicit.TAPER_FLOOR
-    dce, dzeta = ce * _LOG_CE, zeta * _LOG_SE
-    d_e1 = np.stack(
-        [
-            a[:, 0:1] * cw * (dce * fx + ce * np.where(tx, kx * dzeta, 0.0)),
-            a[:, 1:2] * sw * (dce * fy + ce * np.where(ty, ky * dzeta, 0.0)),
-            a[:, 2:3] * dzeta,
-        ],
-        axis=-1,
-    )
-    d_e2 = np.stack([bx * _LOG_CW * fx, by * _LOG_SW * fy], axis=-1)
-    d_taper = np.stack([np.where(tx, bx * zeta, 0.0), np.where(ty, by * zeta, 0.0)], axis=-1)
-    return _Samples(world, local, rot, jr, d_e1, d_e2, d_taper)
+    return _Samples(world, local, rot, jr, a, taper, powers, factors, raw > _implicit.TAPER_FLOOR)
 
 
 def surface_samples(theta: np.ndarray, frames: np.ndarray) -> np.ndarray:
@@ -128,7 +141,7 @@ def _chain(s: _Samples, grad: np.ndarray) -> np.ndarray:
     batch, k, m, _ = grad.shape
     jac = np.empty((batch, _implicit.N_PARAMS, k, m))
     jac[:, 0], jac[:, 1], jac[:, 2] = gx * lx, gy * ly, gz * lz
-    d1, d2, dk = s.d_e1[:, None], s.d_e2[:, None], s.d_taper[:, None]
+    d1, d2, dk = (d[:, None] for d in s.shape_derivatives())
     jac[:, 3] = gx * d1[..., 0] + gy * d1[..., 1] + gz * d1[..., 2]
     jac[:, 4] = gx * d2[..., 0] + gy * d2[..., 1]
     jac[:, 8], jac[:, 9] = gx * dk[..., 0], gy * dk[..., 1]
@@ -138,21 +151,32 @@ def _chain(s: _Samples, grad: np.ndarray) -> np.ndarray:
     return jac
 
 
-def _bilinear(image: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _bilinear(image: np.ndarray, grid: np.ndarray):
     """Bilinear interpolation of an (H, W) image at (..., 2) grid coordinates (held inside the image), and
-    its exact slope (..., 2) w.r.t. them."""
+    a callable that gives its exact slope (..., 2) w.r.t. them."""
     top = np.array(image.shape) - 1
     held = np.clip(grid, 0.0, top - 1e-9)
-    base = np.floor(held).astype(int)
+    base = np.floor(held)
     fx, fy = (held - base)[..., 0], (held - base)[..., 1]
-    i, j = base[..., 0], base[..., 1]
-    f00, f10, f01, f11 = image[i, j], image[i + 1, j], image[i, j + 1], image[i + 1, j + 1]
+    flat = _flat_index(base.astype(int), image.shape)
+    pixels = image.ravel()
+    width = image.shape[1]
+    f00, f10 = pixels.take(flat), pixels.take(flat + width)
+    f01, f11 = pixels.take(flat + 1), pixels.take(flat + width + 1)
     value = (1 - fx) * (1 - fy) * f00 + fx * (1 - fy) * f10 + (1 - fx) * fy * f01 + fx * fy * f11
-    inside = (grid >= 0.0) & (grid <= top - 1e-9)
-    slope = np.stack(
-        [(1 - fy) * (f10 - f00) + fy * (f11 - f01), (1 - fx) * (f01 - f00) + fx * (f11 - f10)], -1
-    )
-    return value, slope * inside
+
+    def slope() -> np.ndarray:
+        inside = (grid >= 0.0) & (grid <= top - 1e-9)
+        return inside * np.stack(
+            [(1 - fy) * (f10 - f00) + fy * (f11 - f01), (1 - fx) * (f01 - f00) + fx * (f11 - f10)], -1
+        )
+
+    return value, slope
+
+
+def _flat_index(cells: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Row-major flat index of (..., 2) integer cells of an (H, W) grid (a 1-D take beats 2-D indexing)."""
+    return cells[..., 0] * shape[1] + cells[..., 1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,9 +232,9 @@ class ViewCarving:
         """:meth:`residual` with its Jacobian as a callable, evaluated only if asked for."""
         s = _samples(theta, frames, rotation)
         grid, depth, local = self._project(s.world)
-        distance, slope = _bilinear(self.outside, grid)
+        distance, slope_of = _bilinear(self.outside, grid)
         cells = np.clip(np.rint(grid).astype(int), 0, np.array(self.front.shape) - 1)
-        front = self.front[cells[..., 0], cells[..., 1]]
+        front = self.front.ravel().take(_flat_index(cells, self.front.shape))
         gap = front - depth
         r = np.concatenate([distance * depth, np.maximum(gap, 0.0)], axis=1)
 
@@ -218,6 +242,7 @@ class ViewCarving:
             # d grid / d local: (1 / (z cell)) [[1, 0, -u/z], [0, 1, -v/z]]; the residual distance * z.
             free = local[..., 2] > MIN_DEPTH
             inv = np.where(free, 1.0 / (depth * self.cell), 0.0)
+            slope = slope_of()
             grad = np.zeros((len(theta), 2, *local.shape[1:]))  # (B, lateral | gap, m, 3), camera axes
             grad[:, 0, :, :2] = slope * (depth * inv)[..., None]
             grad[:, 0, :, 2] = np.where(free, distance, 0.0) - inv * (
