@@ -98,24 +98,27 @@ def voxel_subsample(points: np.ndarray, budget: int, rng: np.random.Generator) -
     if len(points) <= budget:
         return points[rng.permutation(len(points))]
     lo = points.min(axis=0)
-    span = float((points.max(axis=0) - lo).max())
+    offsets = points - lo
+    span = float(offsets.max(axis=0).max())
     small, large = span * 1e-4, span
     for _ in range(VOXEL_SEARCH_STEPS):
         cell = np.sqrt(small * large)
-        if len(np.unique(_voxel_keys(points, lo, span, cell))) > budget:
+        keys = np.sort(_voxel_keys(offsets, span, cell))
+        if 1 + np.count_nonzero(keys[1:] != keys[:-1]) > budget:  # occupied voxels
             small = cell
         else:
             large = cell
     order = rng.permutation(len(points))  # a random representative per voxel
-    _, first = np.unique(_voxel_keys(points[order], lo, span, large), return_index=True)
+    _, first = np.unique(_voxel_keys(offsets[order], span, large), return_index=True)
     picked = order[first]
     return points[picked[rng.permutation(len(picked))][:budget]]
 
 
-def _voxel_keys(points: np.ndarray, lo: np.ndarray, span: float, cell: float) -> np.ndarray:
-    """(n,) int64 voxel index of each point (one number: 1-D unique is far faster than unique rows)."""
+def _voxel_keys(offsets: np.ndarray, span: float, cell: float) -> np.ndarray:
+    """(n,) int64 voxel index of each of the (n, 3) points' offsets from the box corner (one number: 1-D
+    sorting is far faster than of rows)."""
     side = int(span / cell) + 2
-    ijk = ((points - lo) / cell).astype(np.int64)
+    ijk = (offsets / cell).astype(np.int64)
     return (ijk[:, 0] * side + ijk[:, 1]) * side + ijk[:, 2]
 
 
