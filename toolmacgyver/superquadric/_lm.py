@@ -120,18 +120,21 @@ def solve(
     dropped = np.zeros(batch, dtype=bool)
     iterations = np.zeros(batch, dtype=int)
     eye = np.eye(n_params)
+    stale = True  # the normal equations must be formed again (the fits or the loss scale changed)
     for iteration in range(max_iterations):
-        weights = 1.0 / (1.0 + (r / scale) ** 2) if robust else np.ones_like(r)
-        jw = jac * weights[:, None, :]
-        hess = jw @ np.swapaxes(jac, 1, 2)
-        grad = (jw @ r[..., None])[..., 0]
-        # Active set: a parameter at a bound whose descent direction leaves the box is frozen for this step.
-        keep = ~(((theta <= lower) & (grad > 0)) | ((theta >= upper) & (grad < 0)))
-        diag = np.einsum("bpp->bp", hess)
-        damped = hess + (lam[:, None] * np.maximum(diag, 1e-12))[:, :, None] * eye
-        damped = damped * (keep[:, :, None] & keep[:, None, :]) + (~keep)[:, :, None] * eye
-        step = -np.linalg.solve(damped, (grad * keep)[..., None])[..., 0]
-        candidate = np.where(active[:, None], np.clip(theta + step, lower, upper), theta)
+        if stale:
+            weights = 1.0 / (1.0 + (r / scale) ** 2) if robust else np.ones_like(r)
+            jw = jac * weights[:, None, :]
+            hess = jw @ np.swapaxes(jac, 1, 2)
+            grad = (jw @ r[..., None])[..., 0]
+            # Active set: a parameter at a bound whose descent direction leaves the box is frozen for the step.
+            keep = ~(((theta <= lower) & (grad > 0)) | ((theta >= upper) & (grad < 0)))
+            diag = np.maximum(np.einsum("bpp->bp", hess), 1e-12)
+            pair, frozen, rhs = keep[:, :, None] & keep[:, None, :], (~keep)[:, :, None] * eye, grad * keep
+        damped = hess + (lam[:, None] * diag)[:, :, None] * eye
+        damped = damped * pair + frozen
+        step = -np.linalg.solve(damped, rhs[..., None])[..., 0]
+        candidate = np.where(active[:, None], np.minimum(np.maximum(theta + step, lower), upper), theta)
         r_new, jac_new = fun(candidate, True)
         cost_new = cauchy_cost(r_new, scale)
         accept = active & np.isfinite(cost_new) & (cost_new < cost)
@@ -139,6 +142,7 @@ def solve(
         small = accept & ((cost - cost_new <= ftol * cost) | (moved <= xtol))
         stalled = active & ~accept & (lam >= LAMBDA_MAX)
         iterations += active
+        stale = bool(accept.any())  # after a rejected step, only the damping changes
         if accept.all():
             theta, r, jac, cost = candidate, r_new, _evaluated(jac_new), cost_new
         elif accept.any():
@@ -154,7 +158,7 @@ def solve(
             # The loss follows the best residuals; re-evaluate every cost under the new shared scale.
             new_scale = float(np.clip(robust_scale(r, scale_columns).min(), scale_floor, scale))
             if new_scale < scale:
-                scale = new_scale
+                scale, stale = new_scale, True
                 cost = cauchy_cost(r, scale)
         if batch > 1 and iteration + 1 >= give_up_after:
             behind = active & (cost > give_up_ratio * cost.min())
