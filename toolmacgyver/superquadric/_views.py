@@ -25,10 +25,13 @@ from . import _carving, _implicit, _search
 VOXEL_SEARCH_STEPS = 12
 """Bisection steps on the voxel size that brings the occupied voxels to the budget."""
 RELEASE_PROBE_ITERATIONS = 3
-"""Iterations of the polish without the mirrored points (:func:`release`) before it must already show the
-release ratio's gain to go on: where the view shows an exact SQ the drop is immediate (the two views of 64
-real-part views that were released: ratio 0.29 and 0.42 after 2 iterations, 0.24 and 0.43 after 10), on a real
-part it is slow and never reaches the ratio (the 62 others: at least 0.71 after 3 iterations, 0.50 after 10).
+"""Iterations of the probe of the polish without the mirrored points (:func:`release`)..."""
+RELEASE_PROBE_SLACK = 1.5
+"""... after which its observed median |r| must be below this many times the release target to go on. Where
+the view shows an exact SQ the drop is quick: on the 85 of 100 perspective views of exact SQs
+(``benchmarks/superquadric_fit.py``, half-view+camera) that the whole polish releases, the ratio to the
+mirrored fit's median |r| is at most 0.69 after 3 iterations (target 0.5, bar 0.75); on real parts it is slow
+and rarely below the bar (of 64 real-part views, 2 released; 2 others pass the bar but not the target).
 The probe saves about 7 of the polish's 10 iterations on nearly every real view."""
 
 
@@ -52,14 +55,15 @@ class ViewOptions:
 
     max_points: int = 200
     max_eval_points: int = 4000
-    max_iterations: int = 20
+    max_iterations: int = 14
+    """Iterations of the main solve, its 6 coarse ones included: the polish that follows refines it (the
+    first 14 of the 20 it had brought the measured gains, see ``benchmarks/real_parts.py``)."""
     polish_points: int = 300
     polish_iterations: int = 10
     switch_rounds: int = 0
     coarse_points: int = 64
     coarse_keep: int = 2
     ftol: float = 1e-4
-    rescue_restarts: int = 0
     mirror: bool = True
     """Also fit the view's points reflected through the centre of its rim (the hidden side of a centrally
     symmetric shape), where the view does not contradict them."""
@@ -151,27 +155,26 @@ def release(theta, frame, r_eval, polish_set, eval_t, targets, box, options):
     ``ViewOptions.release_ratio`` times the mirrored fit's (an SQ the view shows exactly, not a real part
     whose visible side several shapes fit about as well).
 
-    The polish is probed first (:data:`RELEASE_PROBE_ITERATIONS`) and goes on to its full
-    ``polish_iterations`` only if the probe already passes that test."""
+    A probe of :data:`RELEASE_PROBE_ITERATIONS` comes first: a polish that is not on its way by then (its
+    median |r| not below :data:`RELEASE_PROBE_SLACK` times the target) is not made; one that is, is made in
+    full from the start, so that the fit is the one the whole polish gives."""
     target = options.view.release_ratio * np.median(np.abs(r_eval))
     probe = min(RELEASE_PROBE_ITERATIONS, options.polish_iterations)
-    released, its = theta, 0
-    for iterations in (probe, options.polish_iterations - probe):
-        if iterations <= 0:
-            break
+    its = 0
+    for iterations, bar in ((probe, RELEASE_PROBE_SLACK * target), (options.polish_iterations, target)):
         solved, _ = _search.solve(
             frame[None],
             _search.Targets(polish_set, targets.carving),
-            released[None],
+            theta[None],
             box,
             options,
             max_iterations=iterations,
             robust=False,
         )
-        released, its = solved.theta[0], its + int(solved.iterations[0])
-        r_new, _ = _implicit.radial_residual(released[None], frame[None], eval_t, jacobian=False)
-        if not np.median(np.abs(r_new[0])) <= target:
+        its += int(solved.iterations[0])
+        r_new, _ = _implicit.radial_residual(solved.theta, frame[None], eval_t, jacobian=False)
+        if not np.median(np.abs(r_new[0])) <= bar:
             return theta, r_eval[None], _search.inliers(r_eval, options), its
-        if solved.converged[0]:
+        if solved.converged[0] and bar == target:  # the probe was already the whole polish
             break
-    return released, r_new, _search.inliers(r_new[0], options), its
+    return solved.theta[0], r_new, _search.inliers(r_new[0], options), its
