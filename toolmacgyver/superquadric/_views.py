@@ -55,9 +55,7 @@ class ViewOptions:
 
     max_points: int = 200
     max_eval_points: int = 4000
-    max_iterations: int = 14
-    """Iterations of the main solve, its 6 coarse ones included: the polish that follows refines it (the
-    first 14 of the 20 it had brought the measured gains, see ``benchmarks/real_parts.py``)."""
+    max_iterations: int = 20
     polish_points: int = 300
     polish_iterations: int = 10
     switch_rounds: int = 0
