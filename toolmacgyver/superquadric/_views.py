@@ -62,6 +62,7 @@ class ViewOptions:
     coarse_points: int = 64
     coarse_keep: int = 2
     ftol: float = 1e-4
+    rescue_restarts: int = 0
     mirror: bool = True
     """Also fit the view's points reflected through the centre of its rim (the hidden side of a centrally
     symmetric shape), where the view does not contradict them."""
