@@ -34,6 +34,10 @@ GAP_CELLS = 2
 """Cells of the silhouette's dilation before a sample counts as outside it."""
 MAX_CELLS = 64
 """The silhouette spans at most this many cells (coarser for a dense view: the grid stays small)."""
+CROP_CELLS = GAP_CELLS + 2
+"""The silhouette's morphology (closing, hole filling, the gap's dilation) runs on its bounding box grown by
+this many cells: the closing's one, the gap's, and one more of background so the box's rim stays connected
+(so the result is that of the whole grid)."""
 PAD_EXTENTS = 1.0
 """The image grid reaches this many silhouette extents beyond the silhouette on every side."""
 MIN_DEPTH = 1e-3
@@ -51,82 +55,128 @@ _ETA, _OMEGA = _grid()
 _CE, _SE, _CW, _SW = np.cos(_ETA), np.sin(_ETA), np.cos(_OMEGA), np.sin(_OMEGA)
 
 
-def _signed_power(base: np.ndarray, exponent: np.ndarray) -> np.ndarray:
-    return np.sign(base) * np.abs(base) ** exponent
-
-
 def _log_abs(base: np.ndarray) -> np.ndarray:
     """log |base|, finite (a huge negative number at 0, where it multiplies a 0 power)."""
     return np.log(np.maximum(np.abs(base), 1e-300))
 
 
+# |.|, sign and log |.| of the grid's fixed trigonometric factors (cos eta, sin eta, cos omega, sin omega),
+# once: C(u)^e = sign(cos u) |cos u|^e (Barr 1981), all four powers in one call
+_ABS = np.abs(np.stack([_CE, _SE, _CW, _SW]))
+_SIGN = np.sign(np.stack([_CE, _SE, _CW, _SW]))
 _LOG_CE, _LOG_SE, _LOG_CW, _LOG_SW = (_log_abs(v) for v in (_CE, _SE, _CW, _SW))
 
 
-def surface_samples(
-    theta: np.ndarray, frames: np.ndarray, *, jacobian: bool = False
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """(B, m, 3) points of the SQs (B, 13) in reference frames (B, 3, 3) at the fixed (eta, omega) grid, and
-    their derivatives (B, 13, m, 3) w.r.t. theta (analytic)."""
-    batch = len(theta)
+@dataclass(frozen=True, eq=False)
+class _Samples:
+    """The SQs' (B, m, 3) samples in their own frames (``local``) and in the fit's frame (``world``), with
+    what their derivatives (:meth:`shape_derivatives`) need."""
+
+    world: np.ndarray
+    local: np.ndarray
+    rotation: np.ndarray  # (B, 3, 3) R0 exp([w]x)
+    right_jacobian: np.ndarray  # (B, 3, 3) Jr(w)
+    scales: np.ndarray  # (B, 3) a
+    taper: np.ndarray  # (B, 2) Kx, Ky
+    powers: np.ndarray  # (B, 4, m) C(eta)^e1, S(eta)^e1, C(omega)^e2, S(omega)^e2
+    factors: np.ndarray  # (B, 2, m) taper factors f_x, f_y, held at the floor
+    tapered: np.ndarray  # (B, 2, m) bool: not held
+
+    def shape_derivatives(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(B, m, 3) d local / d e1, (B, m, 2) d local_xy / d e2 and (B, m, 2) d local_x / d Kx,
+        d local_y / d Ky."""
+        a, (kx, ky) = self.scales, self.taper[:, :, None].transpose(1, 0, 2)
+        ce, zeta, cw, sw = self.powers.transpose(1, 0, 2)
+        fx, fy = self.factors.transpose(1, 0, 2)
+        tx, ty = self.tapered.transpose(1, 0, 2)
+        bx, by = a[:, 0:1] * ce * cw, a[:, 1:2] * ce * sw  # before the taper
+        dce, dzeta = ce * _LOG_CE, zeta * _LOG_SE
+        d_e1 = np.stack(
+            [
+                a[:, 0:1] * cw * (dce * fx + ce * np.where(tx, kx * dzeta, 0.0)),
+                a[:, 1:2] * sw * (dce * fy + ce * np.where(ty, ky * dzeta, 0.0)),
+                a[:, 2:3] * dzeta,
+            ],
+            axis=-1,
+        )
+        d_e2 = np.stack([bx * _LOG_CW * fx, by * _LOG_SW * fy], axis=-1)
+        d_taper = np.stack([np.where(tx, bx * zeta, 0.0), np.where(ty, by * zeta, 0.0)], axis=-1)
+        return d_e1, d_e2, d_taper
+
+
+def _samples(theta: np.ndarray, frames: np.ndarray, rotation=None) -> _Samples:
+    """The SQs (B, 13) in frames (B, 3, 3) at the fixed (eta, omega) grid; ``rotation``: their
+    ``so3_exp_and_right_jacobian`` if already known (the radial residual shares it)."""
     a = np.exp(theta[:, _implicit.SLICE_LOG_SCALES])
-    e1, e2 = theta[:, 3:4], theta[:, 4:5]
-    ce, zeta = _signed_power(_CE[None], e1), _signed_power(_SE[None], e1)
-    cw, sw = _signed_power(_CW[None], e2), _signed_power(_SW[None], e2)
-    fx_raw, fy_raw = 1.0 + theta[:, 8:9] * zeta, 1.0 + theta[:, 9:10] * zeta
-    fx, fy = np.maximum(fx_raw, _implicit.TAPER_FLOOR), np.maximum(fy_raw, _implicit.TAPER_FLOOR)
-    bx, by = a[:, 0:1] * ce * cw, a[:, 1:2] * ce * sw  # before the taper
-    local = np.stack([bx * fx, by * fy, a[:, 2:3] * zeta], axis=-1)  # (B, m, 3)
-    exp_w, jr = so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
-    rotation = frames @ exp_w
-    samples = local @ np.swapaxes(rotation, 1, 2) + theta[:, None, _implicit.SLICE_TRANSLATION]
-    if not jacobian:
-        return samples, None
-    m = local.shape[1]
-    dlocal = np.zeros((batch, 8, m, 3))  # log a1..a3, e1, e2, (rotation apart), Kx, Ky
-    dlocal[:, 0, :, 0] = local[..., 0]
-    dlocal[:, 1, :, 1] = local[..., 1]
-    dlocal[:, 2, :, 2] = local[..., 2]
-    tx, ty = fx_raw > _implicit.TAPER_FLOOR, fy_raw > _implicit.TAPER_FLOOR
-    dce, dzeta = ce * _LOG_CE, zeta * _LOG_SE
-    dlocal[:, 3, :, 0] = a[:, 0:1] * cw * (dce * fx + ce * np.where(tx, theta[:, 8:9] * dzeta, 0.0))
-    dlocal[:, 3, :, 1] = a[:, 1:2] * sw * (dce * fy + ce * np.where(ty, theta[:, 9:10] * dzeta, 0.0))
-    dlocal[:, 3, :, 2] = a[:, 2:3] * dzeta
-    dlocal[:, 4, :, 0] = bx * _LOG_CW * fx
-    dlocal[:, 4, :, 1] = by * _LOG_SW * fy
-    dlocal[:, 6, :, 0] = np.where(tx, bx * zeta, 0.0)
-    dlocal[:, 7, :, 1] = np.where(ty, by * zeta, 0.0)
-    jac = np.empty((batch, _implicit.N_PARAMS, m, 3))
-    shape_rows = [0, 1, 2, 3, 4, 8, 9]
-    jac[:, shape_rows] = dlocal[:, [0, 1, 2, 3, 4, 6, 7]] @ np.swapaxes(rotation, 1, 2)[:, None]
-    # rotation: R exp([J_r d]x) L ~ R (L + (J_r d) x L), so d S / d w_k = R ((J_r e_k) x L).
-    lx, ly, lz = local[..., 0], local[..., 1], local[..., 2]
-    turned = np.empty((batch, 3, m, 3))
-    for k in range(3):
-        ax, ay, az = (jr[:, i, k, None] for i in range(3))
-        turned[:, k, :, 0] = ay * lz - az * ly
-        turned[:, k, :, 1] = az * lx - ax * lz
-        turned[:, k, :, 2] = ax * ly - ay * lx
-    jac[:, _implicit.SLICE_ROTVEC] = turned @ np.swapaxes(rotation, 1, 2)[:, None]
-    jac[:, _implicit.SLICE_TRANSLATION] = np.eye(3)[None, :, None, :]
-    return samples, jac
+    exponents = theta[:, [3, 3, 4, 4], None]  # e1 for eta's factors, e2 for omega's
+    powers = _SIGN * _ABS**exponents
+    ce, zeta, cw, sw = powers.transpose(1, 0, 2)
+    taper = theta[:, _implicit.SLICE_TAPER]
+    raw = 1.0 + taper[:, :, None] * zeta[:, None]  # (B, 2, m)
+    factors = np.maximum(raw, _implicit.TAPER_FLOOR)
+    local = np.stack(
+        [a[:, 0:1] * ce * cw * factors[:, 0], a[:, 1:2] * ce * sw * factors[:, 1], a[:, 2:3] * zeta], axis=-1
+    )  # (B, m, 3)
+    exp_w, jr = (
+        rotation if rotation is not None else so3_exp_and_right_jacobian(theta[:, _implicit.SLICE_ROTVEC])
+    )
+    rot = frames @ exp_w
+    world = local @ np.swapaxes(rot, 1, 2) + theta[:, None, _implicit.SLICE_TRANSLATION]
+    return _Samples(world, local, rot, jr, a, taper, powers, factors, raw > _implicit.TAPER_FLOOR)
 
 
-def _bilinear(image: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def surface_samples(theta: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """(B, m, 3) points of the SQs (B, 13) in reference frames (B, 3, 3) at the fixed (eta, omega) grid."""
+    return _samples(theta, frames).world
+
+
+def _chain(s: _Samples, grad: np.ndarray) -> np.ndarray:
+    """(B, 13, k, m) d r / d theta of residuals r (k per sample) from their (B, k, m, 3) gradients w.r.t. the
+    samples (fit frame), by the chain rule through the samples' parametric form: in the SQ's frame
+    g = R^T grad, so that d r / d (shape) = g . d local / d (shape), d r / d w = Jr^T (local x g) (from
+    R exp([Jr d]x) L ~ R (L + (Jr d) x L)) and d r / d t = grad."""
+    g = grad @ s.rotation[:, None]  # row vectors: grad^T R = (R^T grad)^T
+    gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
+    lx, ly, lz = (s.local[:, None, :, i] for i in range(3))
+    batch, k, m, _ = grad.shape
+    jac = np.empty((batch, _implicit.N_PARAMS, k, m))
+    jac[:, 0], jac[:, 1], jac[:, 2] = gx * lx, gy * ly, gz * lz
+    d1, d2, dk = (d[:, None] for d in s.shape_derivatives())
+    jac[:, 3] = gx * d1[..., 0] + gy * d1[..., 1] + gz * d1[..., 2]
+    jac[:, 4] = gx * d2[..., 0] + gy * d2[..., 1]
+    jac[:, 8], jac[:, 9] = gx * dk[..., 0], gy * dk[..., 1]
+    turned = np.stack([ly * gz - lz * gy, lz * gx - lx * gz, lx * gy - ly * gx], axis=-1)
+    jac[:, _implicit.SLICE_ROTVEC] = np.moveaxis(turned @ s.right_jacobian[:, None], -1, 1)
+    jac[:, _implicit.SLICE_TRANSLATION] = np.moveaxis(grad, -1, 1)
+    return jac
+
+
+def _bilinear(image: np.ndarray, grid: np.ndarray):
     """Bilinear interpolation of an (H, W) image at (..., 2) grid coordinates (held inside the image), and
-    its exact slope (..., 2) w.r.t. them."""
+    a callable that gives its exact slope (..., 2) w.r.t. them."""
     top = np.array(image.shape) - 1
     held = np.clip(grid, 0.0, top - 1e-9)
-    base = np.floor(held).astype(int)
+    base = np.floor(held)
     fx, fy = (held - base)[..., 0], (held - base)[..., 1]
-    i, j = base[..., 0], base[..., 1]
-    f00, f10, f01, f11 = image[i, j], image[i + 1, j], image[i, j + 1], image[i + 1, j + 1]
+    flat = _flat_index(base.astype(int), image.shape)
+    pixels = image.ravel()
+    width = image.shape[1]
+    f00, f10 = pixels.take(flat), pixels.take(flat + width)
+    f01, f11 = pixels.take(flat + 1), pixels.take(flat + width + 1)
     value = (1 - fx) * (1 - fy) * f00 + fx * (1 - fy) * f10 + (1 - fx) * fy * f01 + fx * fy * f11
-    inside = (grid >= 0.0) & (grid <= top - 1e-9)
-    slope = np.stack(
-        [(1 - fy) * (f10 - f00) + fy * (f11 - f01), (1 - fx) * (f01 - f00) + fx * (f11 - f10)], -1
-    )
-    return value, slope * inside
+
+    def slope() -> np.ndarray:
+        inside = (grid >= 0.0) & (grid <= top - 1e-9)
+        return inside * np.stack(
+            [(1 - fy) * (f10 - f00) + fy * (f11 - f01), (1 - fx) * (f01 - f00) + fx * (f11 - f10)], -1
+        )
+
+    return value, slope
+
+
+def _flat_index(cells: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Row-major flat index of (..., 2) integer cells of an (H, W) grid (a 1-D take beats 2-D indexing)."""
+    return cells[..., 0] * shape[1] + cells[..., 1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,39 +220,39 @@ class ViewCarving:
         return grid, depth, local
 
     def residual(
-        self, theta: np.ndarray, frames: np.ndarray, *, jacobian: bool
+        self, theta: np.ndarray, frames: np.ndarray, *, jacobian: bool, rotation=None
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """(B, 2m) non-negative residuals of SQs (B, 13) in frames (B, 3, 3), and their Jacobian
-        (B, 13, 2m), analytic (the distance transform is interpolated bilinearly, and so is its slope)."""
-        samples, d_samples = surface_samples(theta, frames, jacobian=jacobian)
-        grid, depth, local = self._project(samples)
-        distance, slope = _bilinear(self.outside, grid)
+        (B, 13, 2m), analytic (the distance transform is interpolated bilinearly, and so is its slope).
+        ``rotation``: ``so3_exp_and_right_jacobian`` of the rotation vectors, if already computed."""
+        r, jac = self.deferred_residual(theta, frames, rotation=rotation)
+        return r, jac() if jacobian else None
+
+    def deferred_residual(self, theta: np.ndarray, frames: np.ndarray, *, rotation=None):
+        """:meth:`residual` with its Jacobian as a callable, evaluated only if asked for."""
+        s = _samples(theta, frames, rotation)
+        grid, depth, local = self._project(s.world)
+        distance, slope_of = _bilinear(self.outside, grid)
         cells = np.clip(np.rint(grid).astype(int), 0, np.array(self.front.shape) - 1)
-        front = self.front[cells[..., 0], cells[..., 1]]
+        front = self.front.ravel().take(_flat_index(cells, self.front.shape))
         gap = front - depth
         r = np.concatenate([distance * depth, np.maximum(gap, 0.0)], axis=1)
-        if not jacobian:
-            return r, None
-        # d grid / d local: (1 / (z cell)) [[1, 0, -u/z], [0, 1, -v/z]]; the residual distance * z.
-        free = local[..., 2] > MIN_DEPTH
-        inv = np.where(free, 1.0 / (depth * self.cell), 0.0)
-        d_lateral = np.empty(local.shape)
-        d_lateral[..., 0] = depth * slope[..., 0] * inv
-        d_lateral[..., 1] = depth * slope[..., 1] * inv
-        d_lateral[..., 2] = (
-            np.where(free, distance, 0.0)
-            - depth * inv * (slope[..., 0] * local[..., 0] + slope[..., 1] * local[..., 1]) / depth
-        )
-        d_lateral = d_lateral @ self.axes.T  # to the fit's frame
-        d_gap = np.where((gap > 0.0) & free, -1.0, 0.0)[..., None] * self.axes[:, 2]
-        jac = np.concatenate(
-            [
-                np.einsum("bpmi,bmi->bpm", d_samples, d_lateral),
-                np.einsum("bpmi,bmi->bpm", d_samples, d_gap),
-            ],
-            axis=2,
-        )
-        return r, jac
+
+        def jacobian() -> np.ndarray:
+            # d grid / d local: (1 / (z cell)) [[1, 0, -u/z], [0, 1, -v/z]]; the residual distance * z.
+            free = local[..., 2] > MIN_DEPTH
+            inv = np.where(free, 1.0 / (depth * self.cell), 0.0)
+            slope = slope_of()
+            grad = np.zeros((len(theta), 2, *local.shape[1:]))  # (B, lateral | gap, m, 3), camera axes
+            grad[:, 0, :, :2] = slope * (depth * inv)[..., None]
+            grad[:, 0, :, 2] = np.where(free, distance, 0.0) - inv * (
+                slope[..., 0] * local[..., 0] + slope[..., 1] * local[..., 1]
+            )
+            grad[:, 1, :, 2] = np.where((gap > 0.0) & free, -1.0, 0.0)
+            jac = _chain(s, grad @ self.axes.T)  # to the fit's frame
+            return jac.reshape(len(theta), _implicit.N_PARAMS, -1)
+
+        return r, jacobian
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,6 +263,7 @@ class _Image:
     local: np.ndarray  # (n, 3) camera-axes coordinates of the outline points
     index: np.ndarray  # (n, 2) their cells
     occupied: np.ndarray  # (H, W) the filled silhouette
+    box: tuple[slice, slice]  # the cells within CROP_CELLS of it
 
 
 def _projected(outline: np.ndarray, camera: np.ndarray):
@@ -242,10 +293,16 @@ def _image(outline: np.ndarray, camera: np.ndarray) -> _Image | None:
     origin = image.min(axis=0) - pad
     shape = np.ceil((image.max(axis=0) + pad - origin) / cell).astype(int) + 1
     index = np.clip(np.floor((image - origin) / cell).astype(int), 0, shape - 1)
+    # the morphology runs on the silhouette's box (the padding is empty), the same result at a fraction of
+    # the grid; the distance transform alone needs all of it
+    box = tuple(
+        slice(max(lo - CROP_CELLS, 0), min(hi + CROP_CELLS + 1, side))
+        for lo, hi, side in zip(index.min(axis=0), index.max(axis=0), shape, strict=True)
+    )
     occupied = np.zeros(tuple(shape), dtype=bool)
     occupied[index[:, 0], index[:, 1]] = True
-    occupied = ndimage.binary_fill_holes(ndimage.binary_closing(occupied, iterations=1))
-    return _Image(axes, origin, cell, local, index, occupied)
+    occupied[box] = ndimage.binary_fill_holes(ndimage.binary_closing(occupied[box], iterations=1))
+    return _Image(axes, origin, cell, local, index, occupied, box)
 
 
 def view_carving(outline: np.ndarray, camera: np.ndarray, *, margin: float) -> ViewCarving | None:
@@ -257,7 +314,8 @@ def view_carving(outline: np.ndarray, camera: np.ndarray, *, margin: float) -> V
     near = np.full(image.occupied.shape, np.inf)
     np.minimum.at(near, (image.index[:, 0], image.index[:, 1]), image.local[:, 2])
     front = np.where(np.isfinite(near), near - margin, -np.inf)
-    gap = ndimage.binary_dilation(image.occupied, iterations=GAP_CELLS)
+    gap = image.occupied.copy()
+    gap[image.box] = ndimage.binary_dilation(image.occupied[image.box], iterations=GAP_CELLS)
     outside = ndimage.distance_transform_edt(~gap) * image.cell
     return ViewCarving(camera, image.axes, image.origin, image.cell, outside, front)
 

@@ -24,6 +24,15 @@ from . import _carving, _implicit, _search
 
 VOXEL_SEARCH_STEPS = 12
 """Bisection steps on the voxel size that brings the occupied voxels to the budget."""
+RELEASE_PROBE_ITERATIONS = 3
+"""Iterations of the probe of the polish without the mirrored points (:func:`release`)..."""
+RELEASE_PROBE_SLACK = 1.5
+"""... after which its observed median |r| must be below this many times the release target to go on. Where
+the view shows an exact SQ the drop is quick: on the 85 of 100 perspective views of exact SQs
+(``benchmarks/superquadric_fit.py``, half-view+camera) that the whole polish releases, the ratio to the
+mirrored fit's median |r| is at most 0.69 after 3 iterations (target 0.5, bar 0.75); on real parts it is slow
+and rarely below the bar (of 64 real-part views, 2 released; 2 others pass the bar but not the target).
+The probe saves about 7 of the polish's 10 iterations on nearly every real view."""
 
 
 _VIEW_ONLY = frozenset(
@@ -92,24 +101,27 @@ def voxel_subsample(points: np.ndarray, budget: int, rng: np.random.Generator) -
     if len(points) <= budget:
         return points[rng.permutation(len(points))]
     lo = points.min(axis=0)
-    span = float((points.max(axis=0) - lo).max())
+    offsets = points - lo
+    span = float(offsets.max(axis=0).max())
     small, large = span * 1e-4, span
     for _ in range(VOXEL_SEARCH_STEPS):
         cell = np.sqrt(small * large)
-        if len(np.unique(_voxel_keys(points, lo, span, cell))) > budget:
+        keys = np.sort(_voxel_keys(offsets, span, cell))
+        if 1 + np.count_nonzero(keys[1:] != keys[:-1]) > budget:  # occupied voxels
             small = cell
         else:
             large = cell
     order = rng.permutation(len(points))  # a random representative per voxel
-    _, first = np.unique(_voxel_keys(points[order], lo, span, large), return_index=True)
+    _, first = np.unique(_voxel_keys(offsets[order], span, large), return_index=True)
     picked = order[first]
     return points[picked[rng.permutation(len(picked))][:budget]]
 
 
-def _voxel_keys(points: np.ndarray, lo: np.ndarray, span: float, cell: float) -> np.ndarray:
-    """(n,) int64 voxel index of each point (one number: 1-D unique is far faster than unique rows)."""
+def _voxel_keys(offsets: np.ndarray, span: float, cell: float) -> np.ndarray:
+    """(n,) int64 voxel index of each of the (n, 3) points' offsets from the box corner (one number: 1-D
+    sorting is far faster than of rows)."""
     side = int(span / cell) + 2
-    ijk = ((points - lo) / cell).astype(np.int64)
+    ijk = (offsets / cell).astype(np.int64)
     return (ijk[:, 0] * side + ijk[:, 1]) * side + ijk[:, 2]
 
 
@@ -140,18 +152,28 @@ def release(theta, frame, r_eval, polish_set, eval_t, targets, box, options):
     """The mirror is a guess about the hidden side; where the data can tell, they win: a polish without the
     mirrored points (the carving kept) is kept if it brings the observed points' median |r| below
     ``ViewOptions.release_ratio`` times the mirrored fit's (an SQ the view shows exactly, not a real part
-    whose visible side several shapes fit about as well)."""
-    released, _ = _search.solve(
-        frame[None],
-        _search.Targets(polish_set, targets.carving),
-        theta[None],
-        box,
-        options,
-        max_iterations=options.polish_iterations,
-        robust=False,
-    )
-    r_new, _ = _implicit.radial_residual(released.theta, frame[None], eval_t, jacobian=False)
-    its = int(released.iterations[0])
-    if np.median(np.abs(r_new[0])) <= options.view.release_ratio * np.median(np.abs(r_eval)):
-        return released.theta[0], r_new, _search.inliers(r_new[0], options), its
-    return theta, r_eval[None], _search.inliers(r_eval, options), its
+    whose visible side several shapes fit about as well).
+
+    A probe of :data:`RELEASE_PROBE_ITERATIONS` comes first: a polish that is not on its way by then (its
+    median |r| not below :data:`RELEASE_PROBE_SLACK` times the target) is not made; one that is, is made in
+    full from the start, so that the fit is the one the whole polish gives."""
+    target = options.view.release_ratio * np.median(np.abs(r_eval))
+    probe = min(RELEASE_PROBE_ITERATIONS, options.polish_iterations)
+    its = 0
+    for iterations, bar in ((probe, RELEASE_PROBE_SLACK * target), (options.polish_iterations, target)):
+        solved, _ = _search.solve(
+            frame[None],
+            _search.Targets(polish_set, targets.carving),
+            theta[None],
+            box,
+            options,
+            max_iterations=iterations,
+            robust=False,
+        )
+        its += int(solved.iterations[0])
+        r_new, _ = _implicit.radial_residual(solved.theta, frame[None], eval_t, jacobian=False)
+        if not np.median(np.abs(r_new[0])) <= bar:
+            return theta, r_eval[None], _search.inliers(r_eval, options), its
+        if solved.converged[0] and bar == target:  # the probe was already the whole polish
+            break
+    return solved.theta[0], r_new, _search.inliers(r_new[0], options), its
