@@ -10,6 +10,9 @@ part where it joined them. Later constructions with that part try it there first
 other part (:func:`~toolmacgyver.build.places.places_to_try`), and a construction
 whose joint was made and whose tool then failed its test is left: another place of the same parts would need
 another magnet on each.
+
+With the prediction, a part on the table that is predicted to do the job as it is, and is the better tool, is
+tried before any construction (tool substitution, :mod:`~toolmacgyver.build.substitute`).
 """
 
 from __future__ import annotations
@@ -134,8 +137,8 @@ class _Run:
         #: and the rank indices in the order the build tries them.
         self.predictions: dict[int, Any] = {}
         self.predicted_order: list[int] = []
-        #: With ``options.predict``: every part imagined used whole (best first), and the one tried before
-        #: the constructions (``"order"`` only; None when none is predicted to do better than them).
+        #: With ``options.predict``: every part imagined used whole (those predicted to work with margin, and
+        #: scored, first), and the one tried before the constructions (``"order"`` only; None when none is).
         self.wholes: list = []
         self.substitute = None
 

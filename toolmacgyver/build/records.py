@@ -17,6 +17,9 @@ if TYPE_CHECKING:
 class Attempt:
     """One construction really built and tested: what was tried, what happened, why, how long it took.
 
+    ``rank`` is the construction's index in the ranking; -1 for a part used whole as the tool (tool
+    substitution, whose ``construction`` is that one part and ``e_const`` its substitution score).
+
     ``physical`` is False for a construction the planner found it could not build from where the parts lie
     (no grasp, or no grasp from which the attachment is within reach): nothing moved, and it does not count
     against the attempt budget (``stage`` is ``"plan"``).
