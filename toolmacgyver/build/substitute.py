@@ -28,7 +28,8 @@ from .attempt import StageHook, _Stages
 from .records import Attempt
 from .scene import reset_scene
 
-#: Fewest points a side keeps for its fit once the band at the cut is left out (:func:`scored`).
+#: Fewest points a side keeps for its fit once the band at the cut is left out (:func:`scored`): the SQ fit
+#: needs 13, and a side of a few dozen points is one the band has all but emptied.
 MIN_SIDE_POINTS = 50
 
 
