@@ -29,7 +29,9 @@ class WholeTool:
     """A part used whole as the tool (tool substitution, paper section IV): its head is the side of a plane
     through ``point`` (3,) [m] with normal ``normal`` (3,), both in the part's frame, that the normal points
     to; the hand holds the other side, the handle. The build sets ``env.whole_tool`` to one after the
-    scene's reset, and the tests then read the head from it instead of from the parts joined to the handle."""
+    scene's reset, and the tests then read the head from it instead of from the parts joined to the handle
+    (:class:`~toolmacgyver.control.tool_test.HeldTool`, :func:`head_geometry`). The hammer's strike still
+    reads its head from the joined parts: its predictor imagines no part used whole, so no build uses one."""
 
     part: str
     point: np.ndarray
