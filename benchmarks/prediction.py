@@ -75,8 +75,9 @@ def markdown(groups) -> str:
 
 
 def used_whole(attempt: dict) -> bool:
-    """Whether a sweep record's attempt used one part as the tool (its construction names one part)."""
-    return "+" not in attempt["construction"]
+    """Whether a sweep record's attempt used one part as the tool (``whole``; in records from before that
+    field, a construction of one part)."""
+    return bool(attempt.get("whole", "+" not in attempt["construction"]))
 
 
 def load(folder: Path) -> list[dict]:

@@ -50,8 +50,11 @@ def test_the_spatula_with_prediction_builds_c_d_first_and_logs_why(tmp_path):
     assert report.ranking[0].parts == ("B", "D")  # the paper's ranking is unchanged
     assert report.attempts[0].construction == ("C", "D") and report.attempts[0].success
     # the plate D alone is predicted to slide under the leaf but is no turner (substitution): not tried
+    from toolmacgyver.build.substitute import base_score
+
     plate = next(w for w in report.wholes if w["part"] == "D")
-    assert plate["works"] is True and plate["score"] > report.ranking[0].e_const
+    bar = min(base_score(c, report.ranking.weights) for c in report.ranking if c.parts == ("C", "D"))
+    assert plate["works"] is True and plate["score"] > bar and not plate["first"]
     assert len(report.attempts) == 1
     assert report.attempts[0].prediction["works"] is True
     assert report.attempts[0].prediction["margin"]["ratio"] < 1.0

@@ -97,11 +97,13 @@ def test_a_cup_without_a_handle_is_not_a_spoon():
         assert grip_height(tool) < BOWL.depth
 
 
-def test_a_spoon_in_one_piece_is_predicted_to_carry_the_beans():
+def test_a_spoon_in_one_piece_holds_the_beans_but_is_not_said_to_work():
+    """Its cup holds the beans and its grip stays above the rim, but the scoop test fills a cup that gives on
+    its joint, not a rigid one (measured: at most 2 beans of 3), so nothing is said of it."""
     dish = _dish_cloud(0.03, 0.02, 0.004) + np.array([0.06, 0.0, 0.0])
     handle = _box_cloud(*_on_table(-0.07, 0.0, (0.1, 0.008, 0.006)))
     prediction, tool = predict_whole(get_task("scoop"), BOWL, "E", np.vstack([dish, handle]))
-    assert prediction.works is True, prediction.reason
+    assert prediction.works is None and "rigid" in prediction.reason, prediction.reason
     assert grip_height(tool) >= BOWL.depth and prediction.margin["beans"] >= BOWL.success_beans
 
 
@@ -116,7 +118,7 @@ WEIGHTS = Weights()
 
 
 def _candidate(part, works=True, ratio=0.0, score=math.nan):
-    prediction = Prediction(works, {"load": 0.0, "ratio": ratio}, "")
+    prediction = Prediction(works, {"load": 0.0, "ratio": ratio, "rigid": True}, "")
     return WholeCandidate(
         part, prediction, np.zeros((8, 3)), np.ones((8, 3)), (np.zeros(3), np.ones(3)), score
     )
@@ -178,6 +180,65 @@ def test_with_no_construction_predicted_to_work_the_substitute_is_measured_again
     assert best is None  # 10.0 is worse than the second construction's 9.0
     best, _ = choose([_candidate("E")], _constructions(12.6, 11.0), failing, seed=0)
     assert best is not None
+
+
+def _capture(monkeypatch, components=(0, 1), score=7.0):
+    """Stand in for rank_substitutes: record the sides it is given, answer with ``components`` matched."""
+    from toolmacgyver.planner import substitution
+
+    given = []
+
+    def rank_substitutes(reference, candidates, *, weights, rng):
+        given.extend(candidates.values())
+        return [SimpleNamespace(score=score, components=components)]
+
+    monkeypatch.setattr(substitution, "rank_substitutes", rank_substitutes)
+    import toolmacgyver.planner as planner
+
+    monkeypatch.setattr(planner, "rank_substitutes", rank_substitutes)
+    return given
+
+
+def _turner_candidate():
+    _, tool = predict_whole(get_task("lift"), LETTUCE, "E", _turner())
+    joint = tool.joint
+    return WholeCandidate(
+        "E", Prediction(True, {}), tool.seen[tool.handle], tool.seen[tool.head], (joint.point, joint.axis)
+    )
+
+
+def test_the_sides_are_scored_without_the_slice_either_side_of_the_cut(monkeypatch):
+    from toolmacgyver.build.substitute import scored
+    from toolmacgyver.planner.substitution import SPLIT_SLICES
+
+    given = _capture(monkeypatch)
+    candidate = _turner_candidate()
+    result = scored(candidate, _Ranking(), seed=0)
+    assert result.score == 7.0
+    (handle, head), (point, axis) = given[0], candidate.cut
+    length = float(np.ptp(np.vstack([candidate.handle, candidate.head]) @ axis))
+    band = length / SPLIT_SLICES
+    for side in (handle, head):
+        assert np.abs((side - point) @ axis).min() >= band
+    assert len(handle) + len(head) < len(candidate.handle) + len(candidate.head)
+
+
+def test_a_part_that_matches_the_reference_only_held_by_its_other_side_is_no_substitute(monkeypatch):
+    from toolmacgyver.build.substitute import scored
+
+    _capture(monkeypatch, components=(1, 0))
+    assert scored(_turner_candidate(), _Ranking(), seed=0).score == math.inf
+
+
+def test_a_side_the_band_would_empty_is_fitted_whole(monkeypatch):
+    from toolmacgyver.build.substitute import MIN_SIDE_POINTS, scored
+
+    given = _capture(monkeypatch)
+    candidate = _turner_candidate()
+    point, axis = candidate.cut
+    stub = candidate.head[np.argsort((candidate.head - point) @ axis)[: MIN_SIDE_POINTS // 2]]
+    scored(WholeCandidate(**{**candidate.__dict__, "head": stub}), _Ranking(), seed=0)
+    assert len(given[0][1]) == len(stub)
 
 
 def test_the_base_score_is_e_const_without_its_attachment_term():

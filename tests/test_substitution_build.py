@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from toolmacgyver._json import jsonable
 from toolmacgyver.build import BuildOptions, run_build
 from toolmacgyver.build.substitute import base_score
 
@@ -30,11 +31,13 @@ def test_the_one_piece_turner_is_used_at_the_first_attempt(tmp_path):
     bar = min(base_score(report.ranking[i], report.ranking.weights) for i in working)
     wholes = {w["part"]: w for w in report.wholes}
     assert wholes["E"]["score"] < bar
-    # the plate D alone is predicted to slide under the leaf, but it is no turner: not tried
-    assert wholes["D"]["works"] is True and wholes["D"]["score"] > bar
+    # the plate D alone is predicted to slide under the leaf, but it is no turner (it matches the reference
+    # at all only held by its other side): not tried
+    assert wholes["D"]["works"] is True and wholes["D"]["score"] > bar and not wholes["D"]["first"]
+    assert wholes["E"]["first"]
     assert report.predictions[0]["substitute"] and report.predictions[0]["parts"] == ["E"]
     summary = json.loads(report.summary_path.read_text())
-    assert summary["attempts"][0]["construction"] == ["E"] and summary["wholes"] == report.wholes
+    assert summary["attempts"][0]["construction"] == ["E"] and summary["wholes"] == jsonable(report.wholes)
 
 
 @pytest.mark.long  # a perception and a ranking: make test-long
@@ -78,3 +81,52 @@ def test_the_held_part_s_head_is_its_side_of_the_cut():
         assert env.whole_tool is None  # every reset clears it
     finally:
         env.close()
+
+
+def _stand_ins(monkeypatch, whole_outcome):
+    """The attempts stood in for (the real ones are the sweeps'): a part used whole ends as ``whole_outcome``
+    says ("fails", or "plan": no grasp of its handle side); every construction works."""
+    from toolmacgyver.build import loop
+    from toolmacgyver.build.records import Attempt
+
+    def construction(env, spec, candidate, *, seed, index, grasp, on_stage=None):
+        return Attempt.of(
+            candidate.construction, candidate.rank, candidate.plan, index, success=True, reason="ok"
+        )
+
+    def whole(env, spec, candidate, *, seed, index, on_stage=None):
+        planned = whole_outcome == "plan"
+        return Attempt.of(
+            candidate, -1, 0, index, reason="-", stage="plan" if planned else "lift", physical=not planned
+        )
+
+    monkeypatch.setattr(loop, "run_attempt", construction)
+    monkeypatch.setattr(loop, "plan_attempt", lambda *args, **kwargs: (None, None))
+    monkeypatch.setattr(loop, "run_whole_attempt", whole)
+
+
+@pytest.mark.parametrize("whole_outcome", ["fails", pytest.param("plan", marks=pytest.mark.long)])
+def test_after_a_substitute_that_fails_the_constructions_follow_and_logging_never_tries_it(
+    tmp_path, monkeypatch, whole_outcome
+):
+    """A substitute that fails is a physical attempt and the predicted order follows (C + D); one the arm
+    cannot take is a planning result that costs no attempt; with ``predict="log"`` it is never tried, only
+    marked as the one the choice puts first."""
+    from toolmacgyver.build.scene import make_build_env
+    from toolmacgyver.scenario import load_scenario
+
+    _stand_ins(monkeypatch, whole_outcome)
+    spec = load_scenario(SCENARIO)
+    env = make_build_env(spec, BuildOptions(seed=0))
+    try:
+        ordered = run_build(spec, BuildOptions(seed=0, predict=True, out_dir=tmp_path / "order"), env=env)
+        logged = run_build(spec, BuildOptions(seed=0, predict="log", out_dir=tmp_path / "log"), env=env)
+    finally:
+        env.close()
+    built = [a.construction for a in ordered.attempts]
+    if whole_outcome == "fails":
+        assert built == [("E",), ("C", "D")]
+    else:
+        assert built == [("C", "D")] and [p.construction for p in ordered.planning] == [("E",)]
+    assert [a.construction for a in logged.attempts] == [("B", "D")]  # the ranking's order
+    assert next(w for w in logged.wholes if w["part"] == "E")["first"]

@@ -141,6 +141,8 @@ class _Run:
         #: scored, first), and the one tried before the constructions (``"order"`` only; None when none is).
         self.wholes: list = []
         self.substitute = None
+        #: The part the choice puts first (also with ``"log"``, which does not try it), or None.
+        self.first_whole: str | None = None
 
     def lap(self, stage: str, *, parts: tuple[tuple[str, float], ...] = ()) -> None:
         """Time ``stage`` since the last lap, and report it (but the whole loop's) as its ``parts``, each
@@ -176,7 +178,7 @@ class _Run:
             self.planning,
             interrupted,
             self.prediction_rows(),
-            [c.to_dict() for c in self.wholes],
+            [{**c.to_dict(), "first": c.part == self.first_whole} for c in self.wholes],
         )
         write_summary(done)
         return done
@@ -202,7 +204,7 @@ class _Run:
             ordered = self.order(env)
             if self.substitute is not None:
                 self.try_whole(env, self.substitute)
-                if self.attempts[-1].success:
+                if self.attempts and self.attempts[-1].success:
                     ordered = []
             for rank_index, construction in ordered:
                 if not math.isfinite(construction.e_const) or len(self.attempts) >= limit:
@@ -259,13 +261,14 @@ class _Run:
         wholes = whole_candidates(task, self.spec.fixture, self.seen.clouds, density=self.options.density)
         best, scored = choose(wholes, self.ranking, self.predictions, seed=self.options.seed)
         self.wholes = scored + [c for c in wholes if c.part not in {s.part for s in scored}]
+        self.first_whole = None if best is None else best.part
         if self.options.predict == "order":
             self.substitute = best
         self.lap("predict")
 
     def prediction_rows(self) -> list[dict[str, Any]]:
-        """The predictions as records, in the order the build tries them: ``rank`` (1-based), ``parts``,
-        ``magnets`` and the prediction."""
+        """The predictions as records, in the order the build tries them: ``rank`` (1-based; None for a part
+        used whole, marked ``substitute``), ``parts``, ``magnets`` and the prediction."""
         rows = []
         if self.substitute is not None:
             rows.append(
@@ -298,6 +301,11 @@ class _Run:
             on_stage=hooks.on_stage,
         )
         self.log.append(attempt)
+        if not attempt.physical:  # no grasp of its handle side: a planning result, the budget untouched
+            self.planning.append(attempt)
+            if hooks.on_planning is not None:
+                hooks.on_planning(attempt)
+            return
         self.attempts.append(attempt)
         if hooks.on_attempt is not None:
             hooks.on_attempt(attempt)

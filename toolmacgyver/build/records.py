@@ -95,8 +95,9 @@ class BuildReport:
     """With ``--predict``: each construction predicted, in the order the build tries them (rank, parts,
     magnets, prediction)."""
     wholes: list[dict[str, Any]] = field(default_factory=list)
-    """With ``--predict``: each part imagined used whole as the tool (tool substitution), best first (part,
-    substitution score when scored, prediction)."""
+    """With ``--predict``: each part imagined used whole as the tool (tool substitution): those predicted to
+    work with margin, scored, best first, then the rest by name (part, substitution score when scored,
+    prediction, and ``first``: the one the choice puts before the constructions, tried with ``"order"``)."""
 
     @property
     def success(self) -> bool:

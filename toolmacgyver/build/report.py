@@ -10,7 +10,7 @@ def _margin(margin: dict) -> str:
     words = []
     if "rating" in margin:
         words.append(f"{margin['load']:.1f}/{margin['rating']:g} N ({margin['ratio']:.2f})")
-    elif margin.get("ratio") == 0.0 and margin.get("load") == 0.0:
+    elif margin.get("rigid"):
         words.append("no joint")
     elif "load" in margin:
         words.append(f"{margin['load']:.1f} N")

@@ -28,6 +28,9 @@ from .attempt import StageHook, _Stages
 from .records import Attempt
 from .scene import reset_scene
 
+#: The matching of a part's (held, working) sides to the reference's (grasp part r1, other) that the attempt
+#: builds: the held side is the handle.
+HELD_FIRST = (0, 1)
 #: Fewest points a side keeps for its fit once the band at the cut is left out (:func:`scored`): the SQ fit
 #: needs 13, and a side of a few dozen points is one the band has all but emptied.
 MIN_SIDE_POINTS = 50
@@ -69,6 +72,7 @@ class WholeCandidate:
         return self.score
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly: ``part``, ``score`` (None until scored) and the prediction's fields."""
         return {
             "part": self.part,
             "score": None if math.isnan(self.score) else round(self.score, 4),
@@ -98,6 +102,7 @@ def whole_candidates(task, fixture, clouds, *, density: float) -> list[WholeCand
 
 
 def _confident(prediction) -> bool:
+    """Predicted to work with the margin a construction needs to go first."""
     return bool(prediction.works) and prediction.priority == 0
 
 
@@ -113,17 +118,20 @@ def base_score(construction, weights) -> float:
 
 def choose(candidates: list[WholeCandidate], ranking, predictions: dict[int, Any], *, seed: int):
     """The part to try first (scored, see the module docstring), or None; and every candidate predicted to
-    work with margin, scored (for the report).
+    work with margin, scored, best first (for the report).
 
     ``predictions``: rank index -> Prediction of the ranking's constructions."""
-    hopeful = [scored(c, ranking, seed=seed) for c in candidates if _confident(c.prediction)]
+    hopeful = sorted(
+        (scored(c, ranking, seed=seed) for c in candidates if _confident(c.prediction)),
+        key=lambda c: (c.score, c.part),
+    )
     if not hopeful:
         return None, hopeful
     rivals = [i for i, p in predictions.items() if _confident(p)] or [
         i for i, c in enumerate(ranking) if math.isfinite(c.e_const)
     ]
     bar = min((base_score(ranking[i], ranking.weights) for i in rivals), default=math.inf)
-    best = min(hopeful, key=lambda c: (c.score, c.part))
+    best = hopeful[0]
     return (best if best.score <= bar else None), hopeful
 
 
@@ -131,7 +139,9 @@ def scored(candidate: WholeCandidate, ranking, *, seed: int) -> WholeCandidate:
     """``candidate`` with its substitution score O_S^eq against the ranking's reference components, its two
     sides fitted without the slice of the part on either side of the cut: the cut is placed to within one of
     :data:`toolmacgyver.planner.substitution.SPLIT_SLICES` slices, so that band may hold the other side's end
-    (a handle's stub on a blade), which would make the blade's superquadric as thick as the handle."""
+    (a handle's stub on a blade), which would make the blade's superquadric as thick as the handle. The score
+    is ∞ when the best matching puts the held side on the reference's other component (the attempt holds the
+    handle side)."""
     from dataclasses import replace
 
     from ..planner import rank_substitutes
@@ -146,8 +156,10 @@ def scored(candidate: WholeCandidate, ranking, *, seed: int) -> WholeCandidate:
         trimmed = list(sides)  # a side no longer than the band: fit it whole
     result = rank_substitutes(
         list(ranking.reference), {candidate.part: trimmed}, weights=ranking.weights, rng=seed
-    )
-    return replace(candidate, score=float(result[0].score))
+    )[0]
+    if tuple(result.components) != HELD_FIRST:
+        return replace(candidate, score=math.inf)  # it matches the reference only held by its other side
+    return replace(candidate, score=float(result.score))
 
 
 def run_whole_attempt(
@@ -155,7 +167,9 @@ def run_whole_attempt(
 ) -> Attempt:
     """Reset the scene to ``seed``'s initial state, pick ``candidate``'s part by its handle side and test it
     on ``spec.task`` as the tool. The stages are ``"pick"`` and the test's; the attempt's ``attachment``
-    records the cut (``{"whole": part, "cut_point", "cut_axis"}`` in the part's frame)."""
+    records the cut (``{"whole": part, "cut_point", "cut_axis"}`` in the part's frame). When no grasp of the
+    handle side is found the attempt is a planning result (``physical`` False, stage ``"plan"``): nothing
+    moved."""
     from ..control import Arm, Pose, Status, WholeTool, far_end, pick, plan_grasp
 
     started = time.perf_counter()
@@ -166,7 +180,7 @@ def run_whole_attempt(
     attempt.seconds["reset"] = round(time.perf_counter() - started, 3)
     part = candidate.part
     position, quat = env.part_pose(part)
-    rotation = Pose(position, quat).rotation  # the part where it lay when seen: the scene's initial state
+    rotation = Pose(position, quat).rotation  # as it lay when seen (the reset's pose, before it settles 2 mm)
     point, axis = candidate.cut
     whole = WholeTool(part, rotation.T @ (point - position), rotation.T @ axis)
     attempt.attachment = {
@@ -174,10 +188,15 @@ def run_whole_attempt(
         "cut_point": [round(float(v), 5) for v in whole.point],
         "cut_axis": [round(float(v), 5) for v in whole.normal],
     }
-    stage = _Stages(attempt, on_stage)
-    clock = time.perf_counter()
     grip = far_end(env, part, candidate.head.mean(axis=0))  # in from the handle's end, as a handle is held
     grasp = plan_grasp(env, part, near=grip, current=arm.site_pose)
+    if not grasp.ok:  # nothing moved: a planning result, not a physical attempt
+        attempt.status, attempt.stage, attempt.reason = grasp.status, "plan", f"plan: {grasp.reason}"
+        attempt.physical = False
+        attempt.seconds["total"] = round(time.perf_counter() - started, 3)
+        return attempt
+    stage = _Stages(attempt, on_stage)
+    clock = time.perf_counter()
     picked = stage("pick", pick(env, part, grasp=grasp, arm=arm))
     attempt.seconds["build"] = round(time.perf_counter() - clock, 3)
     if picked:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from ..errors import NotSupportedError
 from ..sim.boundary import ToolEnv
 from ._common import _part_pose
 from .arm import CLOSE, Arm
@@ -30,8 +31,9 @@ class WholeTool:
     through ``point`` (3,) [m] with normal ``normal`` (3,), both in the part's frame, that the normal points
     to; the hand holds the other side, the handle. The build sets ``env.whole_tool`` to one after the
     scene's reset, and the tests then read the head from it instead of from the parts joined to the handle
-    (:class:`~toolmacgyver.control.tool_test.HeldTool`, :func:`head_geometry`). The hammer's strike still
-    reads its head from the joined parts: its predictor imagines no part used whole, so no build uses one."""
+    (:class:`~toolmacgyver.control.tool_test.HeldTool`, :func:`head_geometry`), as the scoop and the lift do.
+    The strike, the squeegee and the screwdriver still read their heads from the joined parts: their tasks
+    imagine no part used whole, so no build uses one for them."""
 
     part: str
     point: np.ndarray
@@ -49,6 +51,11 @@ class WholeTool:
             plane_normal=pose.rotation @ self.normal,
             plane_origin=pose.apply(self.point[None])[0],
         )[0]
+        if len(vertices) == 0:
+            raise NotSupportedError(
+                f"part {self.part}: the cut at {self.point.tolist()} (part frame) leaves nothing of it on the "
+                "head's side"
+            )
         return np.asarray(vertices)
 
 

@@ -216,7 +216,7 @@ def cut_at_change(points: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 8 or not np.isfinite(points).all():
-        raise InputError(f"split_at_change needs (n >= 8, 3) finite points, got shape {points.shape}")
+        raise InputError(f"cutting a part needs (n >= 8, 3) finite points, got shape {points.shape}")
     centre = points.mean(axis=0)
     axis = np.linalg.eigh(np.cov((points - centre).T))[1][:, 2]
     along = (points - centre) @ axis

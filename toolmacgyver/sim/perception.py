@@ -29,8 +29,8 @@ from ..segmentation import (
     segment_scene,
 )
 
-#: A cluster farther than this [m] (in the table plane) from the centre of every part's bounding box is not
-#: named after a part.
+#: A cluster farther than this [m] (in the table plane) from every part's surface centroid is not named
+#: after a part.
 MAX_NAMING_DISTANCE = 0.06
 #: Segmentation thresholds for the simulator's exact depth [m]: parts 2 mm above the table are found.
 SIM_SEGMENTATION = SceneSegmentationParams(plane_threshold=0.001, plane_margin=0.002)
@@ -65,11 +65,12 @@ class ScenePerception:
         )
 
 
-def _box_centre(env, part_id: str) -> np.ndarray:
-    """The world position (3,) [m] of the centre of ``part_id``'s bounding box in its own frame: where its
-    cloud lies, also for a part whose frame's origin is at one end (a spoon's, at its bowl)."""
+def _centre(env, part_id: str) -> np.ndarray:
+    """The world position (3,) [m] of ``part_id``'s surface centroid (its mesh's): near the centroid of the
+    cloud the cameras see of it, also for a part whose frame's origin is at one end or off its middle (a
+    turner's, at its blade: 1.5-1.8 cm off against 4.9 cm for the origin, seeds 0-7)."""
     position, quat = env.part_pose(part_id)
-    centre = np.asarray(env.parts[part_id].mesh.bounds, dtype=float).mean(axis=0)
+    centre = np.asarray(env.parts[part_id].mesh.centroid, dtype=float)
     return position + rotations.matrix_from_quat(quat, arithmetic="mujoco") @ centre
 
 
@@ -121,7 +122,7 @@ def perceive(
     unnamed: list[int] = []
     if segmentation.parts:
         centroids = np.array([p.mean(axis=0) for p in segmentation.parts])
-        bodies = np.array([_box_centre(env, pid) for pid in ids])
+        bodies = np.array([_centre(env, pid) for pid in ids])
         cost = np.linalg.norm(centroids[:, None, :2] - bodies[None, :, :2], axis=2)
         rows, cols = linear_sum_assignment(cost)
         for cluster, part in zip(rows, cols, strict=True):

@@ -103,8 +103,9 @@ def done_record(case: SweepCase, spec, report, *, folder: Path, wall: float) -> 
         attempts.append(
             {
                 "construction": "+".join(a.construction),
-                "rank": a.rank + 1,
+                "rank": a.rank + 1,  # 0: a part used whole (tool substitution)
                 "place": a.plan + 1,
+                "whole": a.rank < 0,
                 "success": bool(a.success),
                 "category": "ok" if a.success else failure_category(a),
                 "stage": "" if a.success else a.stage,

@@ -23,11 +23,10 @@ TIMELINE = "attempt"
 
 
 def attempt_label(attempt) -> str:
-    """``"attempt 2: B + D (rank 2, place 1)"``."""
-    return (
-        f"attempt {attempt.index + 1}: {' + '.join(attempt.construction)} "
-        f"(rank {attempt.rank + 1}, place {attempt.plan + 1})"
-    )
+    """``"attempt 2: B + D (rank 2, place 1)"``; ``"attempt 1: E (used whole)"`` for a part used as the tool
+    (rank -1, tool substitution)."""
+    tried = "used whole" if attempt.rank < 0 else f"rank {attempt.rank + 1}, place {attempt.plan + 1}"
+    return f"attempt {attempt.index + 1}: {' + '.join(attempt.construction)} ({tried})"
 
 
 def outcome_text(attempt) -> str:

@@ -24,7 +24,7 @@ def predict_lift(tool, lettuce) -> Prediction:
     margin = {"thickness": round(thickness, 4), "gap": gap, "load": round(load, 3)}
     rating = tool.joint.rating
     if rigid:
-        margin["ratio"] = 0.0
+        margin.update(ratio=0.0, rigid=True)
     elif rating is not None:
         margin.update(rating=rating, ratio=round(load / rating, 3))
     if thickness > gap:

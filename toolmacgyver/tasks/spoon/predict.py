@@ -6,8 +6,9 @@ Reduced, not simulated: the scoop's cup is read from its perceived top surface (
 between that level and the surface inside; loosely poured beans fill :data:`.BEAN_PACKING` of it. The test
 dips the scoop pitched :data:`.SCOOP_PITCH_DEG` with the handle rising behind it, so the grip must be far
 enough from the scoop to stay above the bowl's rim. The joint then bears the scoop and its beans held still
-(:func:`toolmacgyver.predict.tool.static_joint_load`); a part used whole (a rigid tool) has no joint to let
-go.
+(:func:`toolmacgyver.predict.tool.static_joint_load`). A part used whole (a rigid tool) has no joint to let
+go, but nothing is said of it: the test's scoop motion fills a cup that gives on its magnet joint as it is
+dragged, and a rigid spoon of the same shape carried at most 2 of 3 beans at every pitch and depth tried.
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ def predict_scoop(tool, bowl) -> Prediction:
     scoop dips (:func:`grip_height`) and the joint holds them.
 
     ``margin``: ``beans`` predicted, ``cup_cm3``, ``grip_above_rim`` [m], ``load`` [N], ``rating`` [N],
-    ``ratio`` (0 for a part used whole, which has no joint).
+    ``ratio`` (0 for a part used whole, which has no joint, and ``rigid``). A part used whole is said
+    nothing of (``works`` None) unless its cup or its grip rules it out.
     """
     centres, halves = tool.solids[tool.head]
     r, t = tool.placed[tool.head]
@@ -62,8 +64,9 @@ def predict_scoop(tool, bowl) -> Prediction:
     beans = min(int(BEAN_PACKING * volume / bean), bowl.beans)
     clearance = grip_height(tool) - bowl.depth
     margin = {"beans": beans, "cup_cm3": round(volume * 1e6, 2), "grip_above_rim": round(clearance, 4)}
+    load = 0.0
     if tool.joint.rigid:
-        margin.update(load=0.0, ratio=0.0)
+        margin.update(load=0.0, ratio=0.0, rigid=True)
     else:
         payload_at = None if not np.isfinite(centre).all() else r @ centre + t
         load = static_joint_load(tool, beans * bowl.bean_mass, payload_at)
@@ -79,16 +82,18 @@ def predict_scoop(tool, bowl) -> Prediction:
             margin,
             f"the hand dips {-clearance * 1e3:.0f} mm into the bowl: the grip is too near the scoop",
         )
-    if tool.joint.rigid:
-        return Prediction(True, margin, f"the cup holds {beans} beans; one part, no joint")
+    if tool.joint.rigid:  # measured: the scoop motion fills a cup that gives on its joint, not a rigid one
+        return Prediction(
+            None,
+            margin,
+            f"the cup holds {beans} beans, but the scoop test is not known to fill a rigid spoon",
+        )
     rating = tool.joint.rating
     if rating is None:
         return Prediction(None, margin, f"the cup holds {beans} beans; the magnets' rating is not known")
-    if margin["load"] > rating:
-        return Prediction(False, margin, f"the joint lets go: {margin['load']:.1f} N on a {rating:g} N joint")
-    return Prediction(
-        True, margin, f"the cup holds {beans} beans; the joint {margin['load']:.1f} N of {rating:g} N"
-    )
+    if load > rating:
+        return Prediction(False, margin, f"the joint lets go: {load:.1f} N on a {rating:g} N joint")
+    return Prediction(True, margin, f"the cup holds {beans} beans; the joint {load:.1f} N of {rating:g} N")
 
 
 def grip_height(tool) -> float:
