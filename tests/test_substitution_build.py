@@ -105,7 +105,8 @@ def _stand_ins(monkeypatch, whole_outcome):
     monkeypatch.setattr(loop, "run_whole_attempt", whole)
 
 
-@pytest.mark.parametrize("whole_outcome", ["fails", pytest.param("plan", marks=pytest.mark.long)])
+@pytest.mark.long  # two perceptions and rankings (20 s each): make test-long
+@pytest.mark.parametrize("whole_outcome", ["fails", "plan"])
 def test_after_a_substitute_that_fails_the_constructions_follow_and_logging_never_tries_it(
     tmp_path, monkeypatch, whole_outcome
 ):

@@ -385,6 +385,7 @@ def test_build_rejects_no_record_with_recording_options(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.long  # a whole build (40 s): make test-long; test_recording_of_a_real_run covers the contents
 def test_build_writes_its_recording_by_default(tmp_path, capsys):
     status = main(["build", "hammer", "--max-attempts", "1", "--out", str(tmp_path), "--json"])
     assert status in (0, 1)  # 1: the attempt did not pass the test, which is a result
