@@ -139,7 +139,8 @@ def test_beads_count_in_the_goal_and_success_needs_enough_of_them_and_a_joint(sq
 # -- the build, e2e ----------------------------------------------------------------------------------------
 @pytest.mark.slow
 # The Sawyer build runs in `make test-long` (and the sweeps), to keep `make test` under 15 minutes.
-@pytest.mark.parametrize("robot", ["Panda", pytest.param("Sawyer", marks=pytest.mark.long)])
+@pytest.mark.long  # two builds of 1.5 min each robot: make test-long (make test's 15 minutes)
+@pytest.mark.parametrize("robot", ["Panda", "Sawyer"])
 def test_the_narrow_blade_leaves_beads_beside_it_and_the_wide_one_pushes_them_in(tmp_path, robot):
     """Known attachments, seed 0: B+C (its blade matches the reference's) and D+C (the two blades) rank first,
     in a near tie whose order the robot's view decides; B+C misses, leaving the beads beside its blade where
