@@ -28,9 +28,9 @@ import numpy as np
 from .attempt import Candidate, StageHook, plan_attempt, run_attempt
 from .options import BuildOptions
 from .outputs import AttemptLog, write_summary
-from .places import found_magnets, known_order, places_to_try
+from .places import by_seen_magnets, found_magnets, known_order, places_to_try, seen_magnets
 from .records import Attempt, BuildReport
-from .scene import initial_scene, look, make_build_env, rank_seen
+from .scene import initial_scene, look, look_for_magnets, make_build_env, rank_seen
 from .substitute import choose, run_whole_attempt, whole_candidates
 
 
@@ -133,6 +133,10 @@ class _Run:
         self.planning: list[Attempt] = []
         #: Unknown attachments: part -> [(point, axis)] of the magnets found (engaged or repelled) so far.
         self.found: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        #: Unknown attachments with ``options.see_magnets``: part -> [SeenMagnet] the cameras saw, and the same
+        #: as part -> [(point, axis)] with the axes snapped to the parts' faces (None: the build did not look).
+        self.seen_magnets: dict[str, list] | None = None
+        self.magnets: dict[str, list[tuple[np.ndarray, np.ndarray]]] | None = None
         #: With ``options.predict``: rank index -> the construction's Prediction, before anything is built,
         #: and the rank indices in the order the build tries them.
         self.predictions: dict[int, Any] = {}
@@ -179,6 +183,9 @@ class _Run:
             interrupted,
             self.prediction_rows(),
             [{**c.to_dict(), "first": c.part == self.first_whole} for c in self.wholes],
+            None
+            if self.seen_magnets is None
+            else {part: [m.to_dict() for m in seen] for part, seen in self.seen_magnets.items()},
         )
         write_summary(done)
         return done
@@ -199,6 +206,10 @@ class _Run:
         self.lap("rank", parts=(("fit", fits), ("rank", 0.0)))
         if hooks.on_ranking is not None:
             hooks.on_ranking(self.ranking)
+        if options.attachments == "unknown" and options.see_magnets:
+            self.seen_magnets = look_for_magnets(env, self.seen)
+            self.magnets = seen_magnets(self.seen.clouds, self.seen_magnets)
+            self.lap("inspect")
         limit = options.attempt_budget(self.spec.build.max_attempts)
         with self.log:
             ordered = self.order(env)
@@ -207,8 +218,10 @@ class _Run:
                 if self.attempts and self.attempts[-1].success:
                     ordered = []
             for rank_index, construction in ordered:
-                if not math.isfinite(construction.e_const) or len(self.attempts) >= limit:
-                    break  # the rest have a part without magnets (e_att = inf): nothing to attach
+                if len(self.attempts) >= limit:
+                    break
+                if not math.isfinite(construction.e_const):
+                    continue  # a part without magnets (e_att = inf): nothing to attach
                 self.try_places(env, rank_index, construction, limit=limit)
                 if self.attempts and self.attempts[-1].success:
                     break
@@ -223,7 +236,8 @@ class _Run:
         in that order (:attr:`toolmacgyver.predict.Prediction.priority`); with ``"log"`` they are predicted
         and the order kept."""
         if self.options.attachments != "known":
-            return list(enumerate(self.ranking))
+            ordered = list(enumerate(self.ranking))
+            return ordered if self.magnets is None else by_seen_magnets(ordered, self.magnets)
         if self.options.predict != "off":
             self.predict()
         ordered = known_order(env, self.seen, self.ranking)
@@ -316,7 +330,7 @@ class _Run:
         from ..control.motions import Status
 
         hooks, seed = self.hooks, self.options.seed
-        to_try = places_to_try(self.seen, construction, self.options.attachments, self.found)
+        to_try = places_to_try(self.seen, construction, self.options.attachments, self.found, self.magnets)
         for plan_index, place in enumerate(to_try):
             if len(self.attempts) >= limit:
                 break

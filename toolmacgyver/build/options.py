@@ -63,6 +63,10 @@ class BuildOptions:
         attachments; with unknown ones nothing is predicted yet.
     density : float
         [kg/m^3] the parts' density the prediction assumes (the camera does not see mass).
+    see_magnets : bool
+        Unknown attachments: before building, look at the parts from around the table for the magnets on
+        them (:func:`toolmacgyver.build.scene.look_for_magnets`) and try the places at those first. False is
+        the paper's setting, where nothing tells the robot where the magnets are but trying.
     """
 
     robot: str = "Panda"
@@ -72,6 +76,7 @@ class BuildOptions:
     out_dir: Path = Path("logs/build")
     predict: PredictMode = "off"
     density: float = 600.0  # toolmacgyver.predict.DEFAULT_DENSITY (not imported here: it loads MuJoCo)
+    see_magnets: bool = True
 
     def __post_init__(self) -> None:
         from ..control.controller import available_robots
@@ -100,6 +105,8 @@ class BuildOptions:
             or not 0 < self.density < float("inf")
         ):
             raise InputError(f"density must be a positive number [kg/m^3], got {self.density!r}")
+        if not isinstance(self.see_magnets, bool):
+            raise InputError(f"see_magnets must be True or False, got {self.see_magnets!r}")
 
     def attempt_budget(self, scenario_max_attempts: int) -> int:
         """Physical attempts allowed: ``max_attempts``, else the scenario's, times

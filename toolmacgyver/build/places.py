@@ -163,8 +163,47 @@ def prefer_found(
     return sorted(places_to_try, key=lambda place: -sum(at_found(s) for joint in place for s in joint))
 
 
-def places_to_try(seen, construction, attachments: str, found) -> list[Place]:
+#: A seen magnet's axis is taken as the normal of its part's box face when within SNAP_ANGLE_DEG [deg] of it
+#: (a flat face's normal is better known from the whole face than from a disc of a few hundred pixels).
+SNAP_ANGLE_DEG = 20.0
+
+
+def seen_magnets(clouds: Mapping[str, np.ndarray], magnets: Mapping[str, Sequence]) -> dict[str, list]:
+    """``part -> [(point (3,), axis (3,))]`` [m, world frame] of the magnets seen on each part
+    (:class:`toolmacgyver.segmentation.magnets.SeenMagnet`), each axis snapped to its part's box face
+    (:data:`SNAP_ANGLE_DEG`, :func:`toolmacgyver.planner.places.box_faces`; a round part's is kept). Parts
+    without a seen magnet are left out."""
+    cos_snap = np.cos(np.radians(SNAP_ANGLE_DEG))
+    out: dict[str, list] = {}
+    for part, seen in magnets.items():
+        if not seen:
+            continue
+        box = upright_box(np.asarray(clouds[part], dtype=float))
+        normals = [] if box.round else [face.normal for face in box_faces(box)]
+        listed = []
+        for magnet in seen:
+            axis = np.asarray(magnet.axis, dtype=float)
+            best = max(normals, key=lambda n: float(n @ axis), default=None)
+            if best is not None and float(best @ axis) >= cos_snap:
+                axis = np.asarray(best, dtype=float)
+            listed.append((np.asarray(magnet.point, dtype=float), axis))
+        out[part] = listed
+    return out
+
+
+def by_seen_magnets(ordered: list[tuple[int, Any]], magnets: Mapping[str, Sequence]) -> list[tuple[int, Any]]:
+    """``ordered`` (rank index, construction) with the constructions whose parts all show a magnet first, then
+    those with one part without, and so on, each in the ranking's order (a stable sort): a part that shows no
+    magnet from any side has none where it can be joined, or one out of view."""
+    return sorted(ordered, key=lambda item: sum(not magnets.get(part) for part in item[1].parts))
+
+
+def places_to_try(seen, construction, attachments: str, found, magnets=None) -> list[Place]:
     """:func:`places` of ``construction`` with what earlier attempts found (unknown attachments, one joint).
+
+    When both parts of the joint show magnets (``magnets``: part -> [(point, axis)], :func:`seen_magnets`),
+    only the pairs of those are tried, nearest the planner's first place first (the paper's P): where the
+    cameras saw every side of a part and a magnet on one, its other faces have none to try.
 
     A magnet found on a part (``found``: part -> [(point (3,), axis (3,))], world frame, see
     :func:`found_magnets`) is still there: besides the planner's places, it is offered with every face of the
@@ -175,6 +214,10 @@ def places_to_try(seen, construction, attachments: str, found) -> list[Place]:
     planned = places(seen, construction, attachments)
     if attachments == "known":
         return planned
+    if magnets and planned and len(planned[0]) == 1:
+        at_seen = _at_seen_magnets(planned[0][0], magnets)
+        if at_seen:
+            return prefer_found(at_seen, found)
     if not found or not planned or len(planned[0]) != 1:
         return prefer_found(planned, found)
     first = planned[0][0]
@@ -198,6 +241,28 @@ def places_to_try(seen, construction, attachments: str, found) -> list[Place]:
         if not any(_same_place(place, other) for other in listed):
             listed.append(place)
     return prefer_found(listed, found)
+
+
+def _at_seen_magnets(first: JointPlace, magnets: Mapping[str, Sequence]) -> list[Place]:
+    """Every pair of a magnet seen on the held part and one on the target part, the pairs nearest ``first``
+    (the planner's first place) first; empty unless both parts show one."""
+    held, target = first.held.part, first.target.part
+    if not magnets.get(held) or not magnets.get(target):
+        return []
+    pairs = [
+        (JointPlace(AttachPoint(held, hp, ha, "held"), AttachPoint(target, tp, ta, "target")),)
+        for hp, ha in magnets[held]
+        for tp, ta in magnets[target]
+    ]
+
+    def distance(place: Place) -> float:
+        joint = place[0]
+        return float(
+            np.linalg.norm(joint.held.point - np.asarray(first.held.point))
+            + np.linalg.norm(joint.target.point - np.asarray(first.target.point))
+        )
+
+    return sorted(pairs, key=distance)
 
 
 def _same_place(a: Place, b: Place) -> bool:

@@ -98,6 +98,9 @@ class BuildReport:
     """With ``--predict``: each part imagined used whole as the tool (tool substitution): those predicted to
     work with margin, scored, best first, then the rest by name (part, substitution score when scored,
     prediction, and ``first``: the one the choice puts before the constructions, tried with ``"order"``)."""
+    seen_magnets: dict[str, list[dict[str, Any]]] | None = None
+    """Unknown attachments with ``see_magnets``: part -> the magnets seen on it (point, axis [world frame],
+    pixels, views); None when the build did not look."""
 
     @property
     def success(self) -> bool:
@@ -151,6 +154,7 @@ class BuildReport:
                 "interrupted": self.interrupted,
                 "predictions": self.predictions,
                 "wholes": self.wholes,
+                "seen_magnets": self.seen_magnets,
             }
         )
 

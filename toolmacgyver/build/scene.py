@@ -124,3 +124,19 @@ def known_attachments(env) -> dict[str, list]:
         if entries:
             attachments[pid] = entries
     return attachments
+
+
+def look_for_magnets(env, seen) -> dict:
+    """The magnets the robot sees on the parts, looking at them from around the table
+    (:func:`toolmacgyver.sim.inspection.inspection_frames`, then
+    :func:`toolmacgyver.segmentation.magnets.find_magnets`): part -> [SeenMagnet], world frame."""
+    from ..segmentation.magnets import find_magnets
+    from ..sim.inspection import inspection_frames
+    from ..sim.perception import robot_geoms
+
+    clouds = {part: np.asarray(cloud, dtype=float) for part, cloud in seen.clouds.items()}
+    everything = np.concatenate(list(clouds.values()))
+    centre = np.array([*everything[:, :2].mean(axis=0), everything[:, 2].min()])
+    radius = float(np.linalg.norm(everything[:, :2] - centre[:2], axis=1).max())
+    frames = inspection_frames(env, centre, radius, robot=robot_geoms(env))
+    return find_magnets(frames, clouds, seen.segmentation.table)

@@ -1,0 +1,229 @@
+"""Magnets a camera can see on the parts: small unsaturated (nickel-plated) discs on wood, found in RGB-D
+frames of the segmented parts (numpy and scipy only, so it runs on a real robot's frames too).
+
+Unknown attachments (paper, section V.B) means the robot is not told where the magnets are. A person looking
+at the parts sees them: a neodymium disc magnet is nickel-plated, a grey that stands out from painted or
+bare wood. :func:`find_magnets` back-projects every pixel of that appearance (low saturation, not dark),
+keeps those on a part's surface and clear of the table, groups them into discs, and returns each disc's
+centre and outward axis, the part it is on and how many pixels and views saw it. Nothing about polarity or
+strength is visible: those are still found by trying.
+
+The axis is the normal of the disc's face: every pixel's surface normal (from its neighbours in the depth
+image, turned towards the camera that saw it) is taken, and the direction most of the disc's pixels share
+(within MODE_ANGLE_DEG) is its face's, pointing away from the part's centroid (a magnet faces out of its
+part; a disc wider than the edge it sits on also shows its inner face). The disc's rim, whose normals are
+square to the axis, is what a plain fit to the disc's points gets wrong: seen from 1 m a magnet is a few
+hundred pixels, part of them its rim, and on an edge thinner than the disc (a 4 mm blade) much of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ..errors import InputError
+from .rgbd import RGBDFrame
+from .scene_plane import Plane
+
+
+@dataclass(frozen=True)
+class MagnetAppearance:
+    """What a magnet looks like in a colour image: its pixels' saturation ``(max - min) / max`` of the RGB
+    values is at most ``max_saturation`` and their brightest channel at least ``min_value`` (0-255). Wood,
+    painted or bare, is saturated (0.3-0.6); a grey table is not, which is why only pixels on a part count."""
+
+    max_saturation: float = 0.15
+    min_value: int = 40
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.max_saturation < 1.0:
+            raise InputError(
+                f"MagnetAppearance.max_saturation must be in (0, 1), got {self.max_saturation!r}"
+            )
+        if not 0 <= self.min_value < 255:
+            raise InputError(f"MagnetAppearance.min_value must be in [0, 255), got {self.min_value!r}")
+
+    def mask(self, rgb: np.ndarray) -> np.ndarray:
+        """(H, W) bool: the pixels of ``rgb`` (H, W, 3) uint8 that look like a magnet."""
+        colour = rgb.astype(np.float32)
+        brightest, darkest = colour.max(axis=-1), colour.min(axis=-1)
+        saturation = (brightest - darkest) / np.maximum(brightest, 1.0)
+        return (saturation <= self.max_saturation) & (brightest >= self.min_value)
+
+
+NICKEL = MagnetAppearance()
+
+#: A pixel's point is on a part when it is within ON_PART [m] of the part's cloud (a disc stands 2 mm proud
+#: of a face whose points, completed down to the table, may be 5 mm apart) ...
+ON_PART = 0.008
+#: ... and at least ABOVE_TABLE [m] above the table (a grey table meets the parts' bottom edges).
+ABOVE_TABLE = 0.003
+#: Points of one disc are linked when closer than LINK [m] (a few pixels at the inspection views' range).
+LINK = 0.003
+#: A disc is at least MIN_PIXELS pixels (over all views) and at most MAX_EXTENT [m] across (larger grey
+#: patches are something else: a steel plate, a glare over a whole face).
+MIN_PIXELS = 8
+MAX_EXTENT = 0.04
+
+
+@dataclass(frozen=True)
+class SeenMagnet:
+    """A magnet seen on ``part``: its centre ``point`` (3,) [m] and outward unit ``axis`` (3,), world frame,
+    from ``pixels`` pixels in ``views`` frames."""
+
+    part: str
+    point: np.ndarray
+    axis: np.ndarray
+    pixels: int
+    views: int
+
+    def to_dict(self) -> dict:
+        return {
+            "part": self.part,
+            "point": np.round(self.point, 5).tolist(),
+            "axis": np.round(self.axis, 4).tolist(),
+            "pixels": self.pixels,
+            "views": self.views,
+        }
+
+
+def find_magnets(
+    frames: Sequence[RGBDFrame],
+    clouds: Mapping[str, np.ndarray],
+    table: Plane,
+    *,
+    appearance: MagnetAppearance = NICKEL,
+) -> dict[str, list[SeenMagnet]]:
+    """The magnets seen on each part in ``frames`` (colour frames, world-frame poses).
+
+    Parameters
+    ----------
+    frames : sequence of RGBDFrame
+        Views of the parts; each must have ``rgb``. Pixels without depth are skipped.
+    clouds : mapping part -> (n, 3) float
+        The parts' point clouds [m], world frame (as segmented, or completed down to the table).
+    table : Plane
+        The table the parts lie on (normal up).
+    appearance : MagnetAppearance
+        What a magnet's pixels look like.
+
+    Returns
+    -------
+    dict part -> list of SeenMagnet
+        Every part of ``clouds``, most pixels first (an empty list for a part with no magnet in view).
+    """
+    if any(frame.rgb is None for frame in frames):
+        raise InputError("find_magnets needs colour frames (RGBDFrame.rgb is None)")
+    parts = list(clouds)
+    trees = [cKDTree(np.asarray(clouds[part], dtype=float)) for part in parts]
+    points, normals, owners, views = [], [], [], []
+    eyes = [frame.camera_center for frame in frames]
+    for view, frame in enumerate(frames):
+        grid, grid_normals = _point_map(frame)
+        grey = appearance.mask(frame.rgb) & (frame.depth > 0) & np.isfinite(frame.depth)
+        candidates, candidate_normals = grid[grey], grid_normals[grey]
+        above = table.signed_distance(candidates) >= ABOVE_TABLE
+        candidates, candidate_normals = candidates[above], candidate_normals[above]
+        if candidates.shape[0] == 0:
+            continue
+        distances = np.stack([tree.query(candidates, distance_upper_bound=ON_PART)[0] for tree in trees])
+        nearest = distances.argmin(axis=0)
+        on_part = np.isfinite(distances.min(axis=0))
+        points.append(candidates[on_part])
+        normals.append(candidate_normals[on_part])
+        owners.append(nearest[on_part])
+        views.append(np.full(int(on_part.sum()), view))
+    seen: dict[str, list[SeenMagnet]] = {part: [] for part in parts}
+    if not points:
+        return seen
+    points, normals = np.concatenate(points), np.concatenate(normals)
+    owners, views = np.concatenate(owners), np.concatenate(views)
+    for k, part in enumerate(parts):
+        mine = owners == k
+        for disc in _discs(points[mine]):
+            magnet = _magnet(
+                part,
+                points[mine][disc],
+                normals[mine][disc],
+                views[mine][disc],
+                eyes,
+                trees[k].data.mean(axis=0),
+            )
+            if magnet is not None:
+                seen[part].append(magnet)
+        seen[part].sort(key=lambda m: -m.pixels)
+    return seen
+
+
+def _discs(points: np.ndarray) -> list[np.ndarray]:
+    """Index arrays of the groups of ``points`` linked within LINK of each other."""
+    if points.shape[0] == 0:
+        return []
+    pairs = cKDTree(points).query_pairs(LINK, output_type="ndarray")
+    n = points.shape[0]
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    return [np.flatnonzero(labels == label) for label in range(count)]
+
+
+#: A disc's face normal is the direction shared, within MODE_ANGLE_DEG [deg], by the most of its pixels.
+MODE_ANGLE_DEG = 15.0
+
+
+def _point_map(frame: RGBDFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W, 3) world points of ``frame``'s pixels (NaN without depth) and (H, W, 3) unit surface normals
+    from the neighbouring pixels (central differences; NaN at the image's border and beside missing depth)."""
+    height, width = frame.depth.shape
+    v, u = np.mgrid[0:height, 0:width]
+    K = frame.K
+    z = np.where(frame.depth > 0, frame.depth, np.nan)
+    y = (v + 0.5 - K[1, 2]) / K[1, 1]
+    x = (u + 0.5 - K[0, 2]) / K[0, 0] - (K[0, 1] / K[0, 0]) * y
+    camera = np.stack([x * z, y * z, z], axis=-1)
+    world = camera @ frame.world_from_camera[:3, :3].T + frame.world_from_camera[:3, 3]
+    du = np.full_like(world, np.nan)
+    dv = np.full_like(world, np.nan)
+    du[:, 1:-1] = world[:, 2:] - world[:, :-2]
+    dv[1:-1] = world[2:] - world[:-2]
+    normal = np.cross(du, dv)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    return world, normal
+
+
+def _magnet(
+    part: str,
+    points: np.ndarray,
+    normals: np.ndarray,
+    views: np.ndarray,
+    eyes: list[np.ndarray],
+    inside: np.ndarray,
+) -> SeenMagnet | None:
+    """The disc of ``points`` (with their pixels' ``normals``) as a SeenMagnet, or None when it is too small
+    or too large to be a magnet. ``inside`` (3,) [m] is a point inside the part (its cloud's centroid): the
+    axis points away from it."""
+    if points.shape[0] < MIN_PIXELS:
+        return None
+    centre = points.mean(axis=0)
+    extent = np.ptp(points, axis=0).max()
+    if extent > MAX_EXTENT:
+        return None
+    seen_by = np.unique(views)
+    towards = np.mean([eyes[v] for v in seen_by], axis=0) - centre
+    good = np.isfinite(normals).all(axis=1)
+    if good.sum() < 3:
+        axis = towards
+    else:
+        to_eye = np.array([eyes[v] for v in views[good]]) - points[good]
+        unit = normals[good] * np.sign(np.sum(normals[good] * to_eye, axis=1))[:, None]  # facing its camera
+        close = unit @ unit.T >= np.cos(np.radians(MODE_ANGLE_DEG))
+        mode = close[np.argmax(close.sum(axis=1))]
+        axis = unit[mode].sum(axis=0)
+    if axis @ (centre - inside) < 0:  # a disc half inside a part thinner than it shows its inner face too
+        axis = -axis
+    return SeenMagnet(part, centre, axis / np.linalg.norm(axis), int(points.shape[0]), int(seen_by.size))
