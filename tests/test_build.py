@@ -140,7 +140,7 @@ def test_a_handle_that_cannot_be_picked_up_costs_one_attempt_not_one_per_place(
     )  # every place is buildable
     report = run_build(
         "hammer",
-        BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path),
+        BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path, see_magnets=False),
         env=parked_hammer,
     )
     per_construction = {}
@@ -196,7 +196,9 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     monkeypatch.setattr(loop, "plan_attempt", fake_plan)
     monkeypatch.setattr(loop, "run_attempt", fake_attempt)
     report = run_build(
-        "hammer", BuildOptions(attachments="unknown", max_attempts=8, out_dir=tmp_path), env=parked_hammer
+        "hammer",
+        BuildOptions(attachments="unknown", max_attempts=8, out_dir=tmp_path, see_magnets=False),
+        env=parked_hammer,
     )
     # 6 constructions have B or C as handle: one physical attempt each, and the budget of 8 is not spent on
     # the places that were planned out, so every construction is looked at
@@ -250,7 +252,9 @@ def test_a_joint_made_and_failed_ends_its_construction_and_its_magnets_are_tried
     monkeypatch.setattr(loop, "run_attempt", fake_attempt)
     monkeypatch.setattr(loop, "plan_attempt", lambda *args, **kwargs: (None, None))
     report = run_build(
-        "hammer", BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path), env=parked_hammer
+        "hammer",
+        BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path, see_magnets=False),
+        env=parked_hammer,
     )
     constructions = [a.construction for a in report.attempts]
     assert constructions[:3] == [("B", "C")] * 3 and ("B", "C") not in constructions[3:]

@@ -41,6 +41,12 @@ def register(subparsers) -> None:
         help="give up after K attempts (default: the scenario's [build] max_attempts)",
     )
     parser.add_argument(
+        "--blind",
+        action="store_true",
+        help="unknown attachments as in the paper: do not look at the parts for their magnets, find them by "
+        "trying places (default: look from around the table first)",
+    )
+    parser.add_argument(
         "--out",
         type=Path,
         default=None,
@@ -112,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
         max_attempts=args.max_attempts,
         out_dir=out,
         predict=args.predict,
+        see_magnets=not args.blind,
         **({} if args.density is None else {"density": args.density}),
     )
     quiet = args.json

@@ -58,6 +58,12 @@ def register(subparsers) -> None:
         metavar="S",
         help="per-build time limit in seconds (default 1800)",
     )
+    parser.add_argument(
+        "--blind",
+        action="store_true",
+        help="unknown attachments as in the paper: do not look at the parts for their magnets, find them by "
+        "trying places (default: look from around the table first)",
+    )
     parser.add_argument("--record", action="store_true", help="write a rerun recording of every build")
     _args.add_predict_flags(
         parser,
@@ -106,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
         max_attempts=args.max_attempts,
         record=args.record,
         predict=args.predict,
+        blind=args.blind,
     )
     if args.ray is not None:
         from ..sweep.ray_backend import import_ray

@@ -65,9 +65,10 @@ ON_PART = 0.008
 ABOVE_TABLE = 0.003
 #: Points of one disc are linked when closer than LINK [m] (a few pixels at the inspection views' range).
 LINK = 0.003
-#: A disc is at least MIN_PIXELS pixels (over all views) and at most MAX_EXTENT [m] across (larger grey
-#: patches are something else: a steel plate, a glare over a whole face).
-MIN_PIXELS = 8
+#: A disc is at least MIN_PIXELS pixels (over all views; a magnet in full view at 1 m is a few hundred in
+#: 1280 x 960 frames, a sliver behind an edge gives a poor centre and axis) and at most MAX_EXTENT [m]
+#: across (larger grey patches are something else: a steel plate, a glare over a whole face).
+MIN_PIXELS = 24
 MAX_EXTENT = 0.04
 
 

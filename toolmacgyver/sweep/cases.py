@@ -43,6 +43,9 @@ class SweepCase:
         Write a rerun recording of the build (not part of the case's identity).
     predict : "off", "order" or "log" (True is "order")
         Build with the prediction (:attr:`toolmacgyver.build.BuildOptions.predict`); part of the identity.
+    blind : bool
+        Unknown attachments without looking for the magnets (``BuildOptions(see_magnets=False)``, the paper's
+        setting); part of the identity.
     """
 
     scenario: str
@@ -52,6 +55,7 @@ class SweepCase:
     max_attempts: int | None = None
     record: bool = False
     predict: str = "off"
+    blind: bool = False
 
     def __post_init__(self) -> None:
         robots = _robots()
@@ -73,17 +77,25 @@ class SweepCase:
         object.__setattr__(self, "predict", mode)
         if mode != "off" and self.attachments == "unknown":
             raise InputError("--predict needs known attachments; sweep --attachments known with it")
+        if not isinstance(self.blind, bool):
+            raise InputError(f"blind must be True or False, got {self.blind!r}")
 
     @property
     def key(self) -> str:
         """The case's identity in ``runs.jsonl``: a finished run with this key is not run again."""
         budget = "" if self.max_attempts is None else f"/max{self.max_attempts}"
-        return f"{self.scenario}/{self.robot}/{self.attachments}{predict_suffix(self.predict)}/seed{self.seed}{budget}"
+        return f"{self.scenario}/{self.robot}/{self.mode}/seed{self.seed}{budget}"
 
     @property
     def group(self) -> tuple[str, str, str]:
         """The summary row this case counts in."""
-        return (self.scenario, self.robot, self.attachments + predict_suffix(self.predict))
+        return (self.scenario, self.robot, self.mode)
+
+    @property
+    def mode(self) -> str:
+        """The attachments as a row names them: ``known``, ``known+predict``, ``unknown``, ``unknown+blind`` ..."""
+        blind = "+blind" if self.blind and self.attachments == "unknown" else ""
+        return self.attachments + predict_suffix(self.predict) + blind
 
     @property
     def folder_name(self) -> str:
@@ -165,6 +177,7 @@ def expand(
     max_attempts: int | None = None,
     record: bool = False,
     predict: str = "off",
+    blind: bool = False,
 ) -> list[SweepCase]:
     """Every (scenario, robot, attachments, seed), grouped so that each summary row's runs are adjacent."""
     if not scenarios:
@@ -178,6 +191,7 @@ def expand(
             max_attempts=max_attempts,
             record=record,
             predict=predict,
+            blind=blind,
         )
         for s in scenarios
         for a in attachments

@@ -58,6 +58,7 @@ def run_case(case: SweepCase, out_dir: Path, *, timeout: float | None = None) ->
                 max_attempts=case.max_attempts,
                 out_dir=folder,
                 predict=case.predict,
+                see_magnets=not case.blind,
             )
             if case.record:
                 from ..viz import Recorder
@@ -181,6 +182,7 @@ def _identity(case: SweepCase) -> dict[str, Any]:
         "seed": case.seed,
         "max_attempts": case.max_attempts,
         "predict": case.predict,
+        "blind": case.blind,
     }
 
 

@@ -24,6 +24,8 @@ def summarise(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for record in records:
         attachments = record["attachments"] + predict_suffix(record.get("predict", "off"))
+        if record.get("blind") and record["attachments"] == "unknown":
+            attachments += "+blind"
         groups.setdefault((record["scenario"], record["robot"], attachments), []).append(record)
     return [_row(key, runs) for key, runs in groups.items()]
 
