@@ -540,19 +540,42 @@ def test_the_spoon_reproduces_the_paper(tmp_path, robot, seed):
 
 
 @pytest.mark.slow
-# The spoon with unknown attachments takes 31 attempts at seed 0 (224 s, a quarter of `make test`): it is measured
-# by `python benchmarks/build.py --scenarios spoon --attachments unknown` and the sweep, not here. The hammer's
-# (96 s) is run by `make test-long`, so that `make test` stays under 15 minutes with the three newer tasks.
-@pytest.mark.parametrize(
-    ("scenario", "robot"), [("spatula", "Panda"), pytest.param("hammer", "Sawyer", marks=pytest.mark.long)]
-)
+@pytest.mark.long
+# Blind, as in the paper: the spoon takes 31 attempts at seed 0 (224 s, a quarter of `make test`): it is measured
+# by `python benchmarks/build.py --scenarios spoon --attachments unknown` and the sweep, not here. The spatula
+# (11 attempts) and the hammer (96 s) are run by `make test-long`.
+@pytest.mark.parametrize(("scenario", "robot"), [("spatula", "Panda"), ("hammer", "Sawyer")])
 def test_unknown_attachments_find_a_working_tool_within_four_constructions(tmp_path, scenario, robot):
     """Paper, section V.B / VI: without the magnets' places the robot tries the candidate points P of each
     construction in turn; a working tool turns up within the first 4 constructions."""
-    report = run_build(scenario, BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path))
+    options = BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path, see_magnets=False)
+    report = run_build(scenario, options)
     assert report.success and report.constructions_tried <= 4
     assert len(report.attempts) > report.constructions_tried  # several places per construction
     lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
     assert len(lines) == len(report.attempts) + len(report.planning)  # planned-out places are logged too
     assert sum(not json.loads(line)["physical"] for line in lines) == len(report.planning)
     assert all("held_point" in json.loads(line)["attachment"] for line in lines)
+    assert json.loads((tmp_path / "summary.json").read_text())["seen_magnets"] is None  # it did not look
+
+
+#: Unknown attachments, the magnets seen: the paper's sequence with known ones, at seed 0 (measured).
+SEEN_SEQUENCES = {
+    ("hammer", "Panda"): [(("B", "C"), "broke"), (("B", "D"), "ok")],
+    ("spoon", "Panda"): [(("B", "D"), "ok")],
+    ("spatula", "Sawyer"): [(("B", "D"), "refused"), (("B", "D"), "refused"), (("C", "D"), "ok")],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("scenario", "robot"), list(SEEN_SEQUENCES))
+def test_unknown_attachments_with_the_magnets_seen_build_as_if_told_where_they_are(tmp_path, scenario, robot):
+    """Looking at the parts from around the table first, the robot tries the seen magnets' places: the
+    paper's sequence of known attachments (the hammer's B + C breaks, then B + D; the spoon's B + D; the
+    spatula's B + D refused at both of D's magnets, then C + D), not 4 to 31 blind attempts."""
+    report = run_build(scenario, BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path))
+    assert [(a.construction, a.status.value) for a in report.attempts] == SEEN_SEQUENCES[(scenario, robot)]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    seen = summary["seen_magnets"]
+    assert all(seen[part] for construction, _ in SEEN_SEQUENCES[(scenario, robot)] for part in construction)
+    assert summary["seconds"]["inspect"] > 0

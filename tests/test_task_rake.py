@@ -159,7 +159,9 @@ def test_the_board_on_a_small_magnet_lets_go_and_the_low_block_pulls_the_puck_in
 def test_unknown_attachments_find_the_low_block_after_the_board(tmp_path, robot, tries):
     """Without the magnets' places the robot tries the offered places of B+C (its magnet, 2.5 cm off its
     face's centre, is never found) and then B+D's, which pulls the puck in (measured: 9 and 10 attempts)."""
-    report = run_build("rake", BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path))
+    report = run_build(
+        "rake", BuildOptions(robot=robot, attachments="unknown", seed=0, out_dir=tmp_path, see_magnets=False)
+    )
     assert report.success, [(a.construction, a.reason) for a in report.attempts]
     assert report.attempts[-1].construction == ("B", "D")
     assert len(report.attempts) <= tries + UNKNOWN_SLACK

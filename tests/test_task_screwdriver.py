@@ -327,7 +327,7 @@ def test_unknown_attachments_find_the_strip_after_the_bar_and_the_block(tmp_path
     were tried with every face of the other part)."""
     from toolmacgyver.build import BuildOptions, run_build
 
-    options = BuildOptions(robot="Sawyer", attachments="unknown", seed=0, out_dir=tmp_path)
+    options = BuildOptions(robot="Sawyer", attachments="unknown", seed=0, out_dir=tmp_path, see_magnets=False)
     report = run_build("screwdriver", options)
     assert report.success, [(a.construction, a.reason) for a in report.attempts]
     assert report.attempts[-1].construction == ("A", "D")

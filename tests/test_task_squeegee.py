@@ -190,7 +190,7 @@ def test_unknown_attachments_find_the_wide_blade_after_the_narrow_one(tmp_path):
     (measured: 18 attempts)."""
     from toolmacgyver.build import BuildOptions, run_build
 
-    options = BuildOptions(robot="Panda", attachments="unknown", seed=0, out_dir=tmp_path)
+    options = BuildOptions(robot="Panda", attachments="unknown", seed=0, out_dir=tmp_path, see_magnets=False)
     report = run_build("squeegee", options)
     assert report.success, [(a.construction, a.reason) for a in report.attempts]
     assert report.attempts[-1].construction == ("B", "D")

@@ -135,8 +135,9 @@ def look_for_magnets(env, seen) -> dict:
     from ..sim.perception import robot_geoms
 
     clouds = {part: np.asarray(cloud, dtype=float) for part, cloud in seen.clouds.items()}
-    everything = np.concatenate(list(clouds.values()))
-    centre = np.array([*everything[:, :2].mean(axis=0), everything[:, 2].min()])
-    radius = float(np.linalg.norm(everything[:, :2] - centre[:2], axis=1).max())
-    frames = inspection_frames(env, centre, radius, robot=robot_geoms(env))
+    targets = []
+    for cloud in clouds.values():
+        low, high = cloud.min(axis=0), cloud.max(axis=0)
+        targets.append(((low + high) / 2, float(np.linalg.norm(high - low) / 2)))
+    frames = inspection_frames(env, targets, robot=robot_geoms(env))
     return find_magnets(frames, clouds, seen.segmentation.table)

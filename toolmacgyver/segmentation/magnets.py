@@ -4,9 +4,9 @@ frames of the segmented parts (numpy and scipy only, so it runs on a real robot'
 Unknown attachments (paper, section V.B) means the robot is not told where the magnets are. A person looking
 at the parts sees them: a neodymium disc magnet is nickel-plated, a grey that stands out from painted or
 bare wood. :func:`find_magnets` back-projects every pixel of that appearance (low saturation, not dark),
-keeps those on a part's surface and clear of the table, groups them into discs, and returns each disc's
-centre and outward axis, the part it is on and how many pixels and views saw it. Nothing about polarity or
-strength is visible: those are still found by trying.
+keeps those on a part (over its footprint, below its top) and clear of the table, groups them into discs,
+and returns each disc's centre and outward axis, the part it is on and how many pixels and views saw it.
+Nothing about polarity or strength is visible: those are still found by trying.
 
 The axis is the normal of the disc's face: every pixel's surface normal (from its neighbours in the depth
 image, turned towards the camera that saw it) is taken, and the direction most of the disc's pixels share
@@ -58,9 +58,12 @@ class MagnetAppearance:
 
 NICKEL = MagnetAppearance()
 
-#: A pixel's point is on a part when it is within ON_PART [m] of the part's cloud (a disc stands 2 mm proud
-#: of a face whose points, completed down to the table, may be 5 mm apart) ...
-ON_PART = 0.008
+#: A pixel's point is on a part when, seen from above the table, it is within ON_PART [m] of the part's
+#: footprint, and no higher than the part's top plus ON_PART ... A part's cloud from an overhead camera has
+#: its sides completed down to the table from the top's outline, so the outline, not the sparse side, says
+#: where the part is; and where something hid the top's edge (a parked Sawyer's hand above the hammer's C)
+#: the outline falls short of the side by up to 1.5 cm, besides the disc standing 2 mm proud of it.
+ON_PART = 0.02
 #: ... and at least ABOVE_TABLE [m] above the table (a grey table meets the parts' bottom edges).
 ABOVE_TABLE = 0.003
 #: Points of one disc are linked when closer than LINK [m] (a few pixels at the inspection views' range).
@@ -121,18 +124,33 @@ def find_magnets(
     if any(frame.rgb is None for frame in frames):
         raise InputError("find_magnets needs colour frames (RGBDFrame.rgb is None)")
     parts = list(clouds)
-    trees = [cKDTree(np.asarray(clouds[part], dtype=float)) for part in parts]
+    plan = _table_frame(table)
+    footprints, tops, centroids = [], [], []
+    for part in parts:
+        cloud = np.asarray(clouds[part], dtype=float)
+        footprints.append(cKDTree(cloud @ plan.T))
+        tops.append(float(table.signed_distance(cloud).max()))
+        centroids.append(cloud.mean(axis=0))
     points, normals, owners, views = [], [], [], []
     eyes = [frame.camera_center for frame in frames]
     for view, frame in enumerate(frames):
         grid, grid_normals = _point_map(frame)
         grey = appearance.mask(frame.rgb) & (frame.depth > 0) & np.isfinite(frame.depth)
         candidates, candidate_normals = grid[grey], grid_normals[grey]
-        above = table.signed_distance(candidates) >= ABOVE_TABLE
-        candidates, candidate_normals = candidates[above], candidate_normals[above]
+        height = table.signed_distance(candidates)
+        above = height >= ABOVE_TABLE
+        candidates, candidate_normals, height = candidates[above], candidate_normals[above], height[above]
         if candidates.shape[0] == 0:
             continue
-        distances = np.stack([tree.query(candidates, distance_upper_bound=ON_PART)[0] for tree in trees])
+        flat = candidates @ plan.T
+        distances = np.stack(
+            [
+                np.where(
+                    height <= top + ON_PART, footprint.query(flat, distance_upper_bound=ON_PART)[0], np.inf
+                )
+                for footprint, top in zip(footprints, tops, strict=True)
+            ]
+        )
         nearest = distances.argmin(axis=0)
         on_part = np.isfinite(distances.min(axis=0))
         points.append(candidates[on_part])
@@ -153,12 +171,21 @@ def find_magnets(
                 normals[mine][disc],
                 views[mine][disc],
                 eyes,
-                trees[k].data.mean(axis=0),
+                centroids[k],
             )
             if magnet is not None:
                 seen[part].append(magnet)
         seen[part].sort(key=lambda m: -m.pixels)
     return seen
+
+
+def _table_frame(table: Plane) -> np.ndarray:
+    """(2, 3): two orthonormal directions in the table's plane (a point's footprint coordinates)."""
+    normal = table.normal
+    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    first = np.cross(normal, helper)
+    first /= np.linalg.norm(first)
+    return np.stack([first, np.cross(normal, first)])
 
 
 def _discs(points: np.ndarray) -> list[np.ndarray]:

@@ -1,9 +1,10 @@
 """Looking at the parts from around the table, for the magnets on their sides.
 
 The overhead camera sees the parts' tops; a magnet on the end of a handle or the side of a block faces
-sideways. Before building with unknown attachments the robot looks at the parts from ``views`` bearings
-around them, from above at ``elevation_deg`` (free MuJoCo cameras aimed at the parts' centre, far enough
-that every part is in view), and :func:`toolmacgyver.segmentation.magnets.find_magnets` finds the magnets in
+sideways. Before building with unknown attachments the robot looks at each part from ``views`` bearings
+around it, from above at ``elevation_deg`` (free MuJoCo cameras aimed at the part, near enough that a
+magnet is a few hundred pixels and that a view from the robot's side stands in front of the robot, not
+behind it), and :func:`toolmacgyver.segmentation.magnets.find_magnets` finds the magnets in
 those frames. In these views every magnet is drawn alike, nickel-plated (:data:`NICKEL_RGBA`): a camera does
 not see a magnet's pole; the colours by pole are for the viewer only. The robot's own pixels are removed
 (the self-filter of :mod:`toolmacgyver.sim.perception`).
@@ -23,15 +24,15 @@ from .parts import MAGNET_SITE_GROUP
 #: How a nickel-plated magnet is drawn in the inspection views (RGBA).
 NICKEL_RGBA = (0.78, 0.79, 0.81, 1.0)
 #: Bearings around the parts and the height of the views above them [deg]: every side of a part faces
-#: some view within 22.5 degrees of bearing.
-VIEWS = 8
+#: some view within 30 degrees of bearing.
+VIEWS = 6
 ELEVATION_DEG = 35.0
 #: Image size [px] of each view.
-WIDTH, HEIGHT = 1280, 960
-#: The views stand back so that the parts fill at most this fraction of the image's height, and at least
-#: MIN_DISTANCE [m] from the parts' centre.
-FILL = 0.9
-MIN_DISTANCE = 0.5
+WIDTH, HEIGHT = 640, 480
+#: The views stand back so that the part fills at most this fraction of the image's height, and at least
+#: MIN_DISTANCE [m] from the part's centre.
+FILL = 0.6
+MIN_DISTANCE = 0.25
 
 
 @contextmanager
@@ -54,15 +55,15 @@ def magnet_sites(env) -> np.ndarray:
 
 def inspection_frames(
     env,
-    centre: np.ndarray,
-    radius: float,
+    targets,
     *,
     views: int = VIEWS,
     elevation_deg: float = ELEVATION_DEG,
     robot: np.ndarray | None = None,
 ) -> tuple[RGBDFrame, ...]:
-    """RGB-D frames of the scene from ``views`` bearings around ``centre`` (3,) [m], the parts within
-    ``radius`` [m] of it, magnets drawn nickel-plated; pixels of ``robot`` geoms (ids) carry no depth."""
+    """RGB-D frames of the scene from ``views`` bearings around each of ``targets`` ((centre (3,) [m],
+    radius [m]) of each part), magnets drawn nickel-plated; pixels of ``robot`` geoms (ids) carry no
+    depth."""
     model, data = env.mj_model, env.mj_data
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, WIDTH)
     model.vis.global_.offheight = max(model.vis.global_.offheight, HEIGHT)
@@ -73,15 +74,14 @@ def inspection_frames(
     option.sitegroup[:] = 0
     option.sitegroup[MAGNET_SITE_GROUP] = 1
     half_fovy = np.radians(model.vis.global_.fovy) / 2
-    distance = max(MIN_DISTANCE, radius / (FILL * np.tan(half_fovy)) + radius)
     frames = []
     try:
         with _magnets_drawn(model, magnet_sites(env)):
-            for k in range(views):
+            for (centre, radius), k in ((target, k) for target in targets for k in range(views)):
                 camera = mujoco.MjvCamera()
                 camera.type = mujoco.mjtCamera.mjCAMERA_FREE
                 camera.lookat[:] = centre
-                camera.distance = distance
+                camera.distance = max(MIN_DISTANCE, radius / (FILL * np.tan(half_fovy)) + radius)
                 camera.azimuth = 360.0 * k / views
                 camera.elevation = -elevation_deg
                 renderer.update_scene(data, camera=camera, scene_option=option)
@@ -99,7 +99,7 @@ def inspection_frames(
                         renderer.disable_segmentation_rendering()
                     geom = np.where(ids[:, :, 1] == int(mujoco.mjtObj.mjOBJ_GEOM), ids[:, :, 0], -1)
                     depth[np.isin(geom, robot)] = 0.0
-                frames.append(RGBDFrame(depth, K, pose, rgb, f"inspect{k}"))
+                frames.append(RGBDFrame(depth, K, pose, rgb, f"inspect{len(frames)}"))
     finally:
         renderer.close()
     return tuple(frames)
