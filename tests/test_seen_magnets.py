@@ -227,3 +227,25 @@ def test_every_magnet_is_seen_once_where_it_is_and_nothing_else(scenario, seed):
                 assert distance <= SIM_POINT_TOL and angle <= SIM_AXIS_TOL_DEG, (part_id, distance, angle)
     finally:
         env.close()
+
+
+def test_a_recording_shows_each_seen_magnet_with_its_axis(tmp_path):
+    from toolmacgyver.segmentation.magnets import SeenMagnet
+    from toolmacgyver.viz import read_recording
+    from toolmacgyver.viz.perception import log_seen_magnets
+    from toolmacgyver.viz.readback import column_values
+    from toolmacgyver.viz.stream import close_recording, open_recording
+
+    seen = {
+        "B": [SeenMagnet("B", np.array([0.1, 0.0, 0.81]), np.array([1.0, 0.0, 0.0]), 400, 3)],
+        "C": [],
+    }
+    path = tmp_path / "magnets.rrd"
+    stream = open_recording(path)
+    log_seen_magnets(stream, seen)
+    close_recording(stream)
+    contents = read_recording(path)
+    assert "/world/parts/B/seen_magnets" in contents.entities
+    assert "/world/parts/C/seen_magnets" not in contents.entities  # nothing seen, nothing drawn
+    ((_, positions),) = column_values(path, "world/parts/B/seen_magnets", "Points3D:positions")
+    assert np.allclose(positions, [[0.1, 0.0, 0.81]])

@@ -46,6 +46,7 @@ def run_build(
     on_stage: StageHook | None = None,
     on_fit: Callable[[int, int, str], None] | None = None,
     on_prediction: Callable[[list], None] | None = None,
+    on_magnets: Callable[[dict], None] | None = None,
     env=None,
 ) -> BuildReport:
     """Perceive, rank, then build and test constructions in rank order until one succeeds.
@@ -73,6 +74,9 @@ def run_build(
     on_prediction : callable, optional
         With ``options.predict``: called once with ``[(rank index, construction, Prediction)]`` before the
         first attempt.
+    on_magnets : callable, optional
+        Unknown attachments with ``options.see_magnets``: called once with the magnets seen on the parts
+        (part -> [:class:`~toolmacgyver.segmentation.magnets.SeenMagnet`]) before the first attempt.
     env : ToolConstructionEnv, optional
         An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
 
@@ -90,7 +94,15 @@ def run_build(
     check_reach(spec, options.robot)  # a part beyond the arm: say so before minutes of setup
     _check_robot_supported(spec, options.robot)
     hooks = _Hooks(
-        on_ranking, on_attempt, on_perception, on_attempt_start, on_planning, on_stage, on_fit, on_prediction
+        on_ranking,
+        on_attempt,
+        on_perception,
+        on_attempt_start,
+        on_planning,
+        on_stage,
+        on_fit,
+        on_prediction,
+        on_magnets,
     )
     run = _Run(spec, options, hooks)
     owns_env = env is None
@@ -117,6 +129,7 @@ class _Hooks:
     on_stage: StageHook | None = None
     on_fit: Callable[[int, int, str], None] | None = None
     on_prediction: Callable[[list], None] | None = None
+    on_magnets: Callable[[dict], None] | None = None
 
 
 class _Run:
@@ -210,6 +223,8 @@ class _Run:
             self.seen_magnets = look_for_magnets(env, self.seen)
             self.magnets = seen_magnets(self.seen.clouds, self.seen_magnets)
             self.lap("inspect")
+            if hooks.on_magnets is not None:
+                hooks.on_magnets(self.seen_magnets)
         limit = options.attempt_budget(self.spec.build.max_attempts)
         with self.log:
             ordered = self.order(env)

@@ -137,6 +137,10 @@ def run(args: argparse.Namespace) -> int:
         budget = options.attempt_budget(spec.build.max_attempts)
         attempts_bar.append(progress_bar(budget, "attempts", unit="attempt"))
 
+    def show_magnets(seen) -> None:
+        counts = ", ".join(f"{part} {len(magnets)}" for part, magnets in sorted(seen.items()))
+        say(f"magnets seen on the parts (looked at from around the table): {counts}")
+
     def show_predictions(rows) -> None:
         if not quiet:
             say(
@@ -198,6 +202,7 @@ def run(args: argparse.Namespace) -> int:
                 on_stage=show_stage,
                 on_fit=fit_bar,
                 on_prediction=_both(show_predictions, hooks.get("on_prediction")),
+                on_magnets=_both(show_magnets, hooks.get("on_magnets")),
             )
         finally:
             fit_bar.close()

@@ -217,3 +217,26 @@ def log_perception(
         colors=colors,
     )
     return paths
+
+
+#: How seen magnets are drawn: nickel (the camera sees no pole), an arrow along the axis [m].
+SEEN_MAGNET_COLOR = (200, 202, 206)
+SEEN_MAGNET_ARROW = 0.03
+
+
+def log_seen_magnets(stream: rr.RecordingStream, seen: dict) -> None:
+    """The magnets the robot saw on each part (unknown attachments: part -> [SeenMagnet], world frame) at
+    ``world/parts/<part>/seen_magnets``: a point at each disc's centre and an arrow along its axis, labelled
+    with the pixels and views that saw it."""
+    for part, magnets in seen.items():
+        if not magnets:
+            continue
+        points = np.array([m.point for m in magnets])
+        axes = np.array([m.axis for m in magnets])
+        labels = [f"{part}: magnet seen, {m.pixels} px in {m.views} views" for m in magnets]
+        stream.log(
+            f"world/parts/{part}/seen_magnets",
+            rr.Points3D(points, colors=SEEN_MAGNET_COLOR, radii=0.006, labels=labels, show_labels=False),
+            rr.Arrows3D(vectors=SEEN_MAGNET_ARROW * axes, origins=points, colors=SEEN_MAGNET_COLOR),
+            static=True,
+        )

@@ -38,7 +38,7 @@ from .blueprint import build_blueprint, parts_focus
 from .colors import part_colors
 from .magnet_loads import SERIES_FLUSH as SERIES_FLUSH
 from .magnet_loads import MagnetLoads, log_magnet_event
-from .perception import log_perception
+from .perception import log_perception, log_seen_magnets
 from .ranking import log_predictions, log_ranking
 from .scene import SceneStream, geometry_key
 from .stream import checkpoint, close_recording, open_recording, viewer_unavailable_reason
@@ -185,6 +185,7 @@ class Recorder:
             "on_attempt_start": self.on_attempt_start,
             "on_attempt": self.on_attempt,
             "on_prediction": lambda rows: log_predictions(self.stream, rows),
+            "on_magnets": lambda seen: log_seen_magnets(self.stream, seen),
         }
 
     def attach(self, env) -> None:
