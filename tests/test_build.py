@@ -568,7 +568,11 @@ SEEN_SEQUENCES = {
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("scenario", "robot"), list(SEEN_SEQUENCES))
+@pytest.mark.parametrize(
+    ("scenario", "robot"),
+    # the spoon's (one attempt, 30 s) in `make test-long`, so that `make test` stays under 15 minutes
+    [pytest.param(*key, marks=pytest.mark.long) if key[0] == "spoon" else key for key in SEEN_SEQUENCES],
+)
 def test_unknown_attachments_with_the_magnets_seen_build_as_if_told_where_they_are(tmp_path, scenario, robot):
     """Looking at the parts from around the table first, the robot tries the seen magnets' places: the
     paper's sequence of known attachments (the hammer's B + C breaks, then B + D; the spoon's B + D; the

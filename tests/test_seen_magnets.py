@@ -194,7 +194,9 @@ def test_the_pairs_of_seen_magnets_lead_nearest_the_planners_first_then_the_blin
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("scenario", "seed"), [("hammer", 0), ("spatula", 2)])
+@pytest.mark.parametrize(
+    ("scenario", "seed"), [("hammer", 0), pytest.param("spatula", 2, marks=pytest.mark.long)]
+)
 def test_every_magnet_is_seen_once_where_it_is_and_nothing_else(scenario, seed):
     """Each magnet as the build uses it (its axis snapped to its part's face, :func:`seen_magnets`). The
     spatula's blade is 4 mm thick and its magnets 12 mm wide: their inner faces show too."""
