@@ -151,9 +151,9 @@ def test_constructions_whose_parts_all_show_a_magnet_come_first_in_the_ranking_o
     assert [i for i, _ in ordered] == [1, 0, 2, 3]  # B+D; then one part bare each, in rank order
 
 
-def test_the_pairs_of_seen_magnets_lead_nearest_the_planners_first_then_the_blind_places(monkeypatch):
+def test_only_the_pairs_of_seen_magnets_are_tried_nearest_the_planners_first(monkeypatch):
     import toolmacgyver.build.places as places_module
-    from toolmacgyver.build.places import AttachPoint, JointPlace, at_seen_count, places_to_try
+    from toolmacgyver.build.places import AttachPoint, JointPlace, places_to_try
 
     clouds = _handle_and_head()
     seen = types.SimpleNamespace(clouds=clouds)
@@ -171,21 +171,11 @@ def test_the_pairs_of_seen_magnets_lead_nearest_the_planners_first_then_the_blin
     d_near = (np.array([0.3, 0.0, 0.02]), np.array([-1.0, 0.0, 0.0]))
     magnets = {"B": [b], "D": [d_far, d_near]}
     tried = places_to_try(seen, None, "unknown", {}, magnets)
-    assert at_seen_count(tried, magnets) == 2
-    assert [np.allclose(p[0].target.point, d[0]) for p, d in zip(tried, (d_near, d_far), strict=False)] == [
-        True
-    ] * 2
-    assert all(np.allclose(p[0].held.point, b[0]) for p in tried[:2])
-    # then the blind places (each seen magnet with every face of the other part, the planner's), for when
-    # the arm's aim missed the seen ones
-    faces_of_d = [p for p in tried[2:] if np.allclose(p[0].held.point, b[0])]
-    assert {tuple(np.round(p[0].target.axis, 1) + 0.0) for p in faces_of_d} >= {
-        (0.0, 1.0, 0.0),
-        (0.0, -1.0, 0.0),
-    }
+    assert len(tried) == 2  # the cameras saw every side: the other faces have no magnet to try
+    near_first = [np.allclose(p[0].target.point, d[0]) for p, d in zip(tried, (d_near, d_far), strict=True)]
+    assert near_first == [True, True] and all(np.allclose(p[0].held.point, b[0]) for p in tried)
     # a magnet seen on one part only: offered with every face of the other, as a found one is
     one_side = places_to_try(seen, None, "unknown", {}, {"B": [b]})
-    assert at_seen_count(one_side, {"B": [b]}) == 0
     assert sum(np.allclose(p[0].held.point, b[0]) for p in one_side) == 5
     assert places_to_try(seen, None, "known", {}, magnets) == planned
 

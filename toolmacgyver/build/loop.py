@@ -28,7 +28,7 @@ import numpy as np
 from .attempt import Candidate, StageHook, plan_attempt, run_attempt
 from .options import BuildOptions
 from .outputs import AttemptLog, write_summary
-from .places import at_seen_count, by_seen_magnets, found_magnets, known_order, places_to_try, seen_magnets
+from .places import by_seen_magnets, found_magnets, known_order, places_to_try, seen_magnets
 from .records import Attempt, BuildReport
 from .scene import initial_scene, look, look_for_magnets, make_build_env, rank_seen
 from .substitute import choose, run_whole_attempt, whole_candidates
@@ -346,12 +346,9 @@ class _Run:
 
         hooks, seed = self.hooks, self.options.seed
         to_try = places_to_try(self.seen, construction, self.options.attachments, self.found, self.magnets)
-        n_seen, repelled = at_seen_count(to_try, self.magnets), False
         for plan_index, place in enumerate(to_try):
             if len(self.attempts) >= limit:
                 break
-            if plan_index == n_seen > 0 and repelled:
-                break  # the seen magnets repel: the other faces have none (the cameras saw every side)
             candidate = Candidate(construction, rank_index, plan_index, place)
             grasp, refusal = plan_attempt(env, candidate, seed=seed, index=len(self.attempts))
             predicted = self.predictions.get(rank_index)
@@ -383,7 +380,6 @@ class _Run:
             if attempt.success or attempt.stage == "pick":
                 break  # a pick does not depend on the place: the other places would fail the same way
             joined = attempt.stage not in ("attach", "plan")  # the magnets engaged; the tool failed its test
-            repelled |= attempt.status is Status.REFUSED
             if joined or attempt.status is Status.REFUSED:
                 for part, point, axis in found_magnets(place):
                     self.found.setdefault(part, []).append((point, axis))

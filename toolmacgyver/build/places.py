@@ -202,10 +202,10 @@ def places_to_try(seen, construction, attachments: str, found, magnets=None) -> 
     """:func:`places` of ``construction`` with what earlier attempts found (unknown attachments, one joint).
 
     When both parts of the joint show magnets (``magnets``: part -> [(point, axis)], :func:`seen_magnets`),
-    the pairs of those lead, nearest the planner's first place first (the paper's P), and the loop tries
-    the rest only when none of them engaged or repelled (:func:`at_seen_count`): the cameras saw a magnet
-    there, so what did not engage was the arm's aim, not a bare face. A magnet seen on one part only is
-    offered with every face of the other, as a found one is.
+    only the pairs of those are tried, nearest the planner's first place first (the paper's P): the cameras
+    saw every side of both parts, so their other faces have no magnet to try (measured: where a pair of seen
+    magnets did not engage, the hammer's C + D facing the same way, 40 blind places after it never engaged
+    either). A magnet seen on one part only is offered with every face of the other, as a found one is.
 
     A magnet found on a part (``found``: part -> [(point (3,), axis (3,))], world frame, see
     :func:`found_magnets`) is still there: besides the planner's places, it is offered with every face of the
@@ -216,29 +216,12 @@ def places_to_try(seen, construction, attachments: str, found, magnets=None) -> 
     planned = places(seen, construction, attachments)
     if attachments == "known":
         return planned
-    at_seen: list[Place] = []
     if magnets and planned and len(planned[0]) == 1:
-        at_seen = prefer_found(_at_seen_magnets(planned[0][0], magnets), found)
+        at_seen = _at_seen_magnets(planned[0][0], magnets)
+        if at_seen:
+            return prefer_found(at_seen, found)
         found = {part: [*found.get(part, ()), *magnets.get(part, ())] for part in {*found, *magnets}}
-    blind = _blind_places(seen, planned, found)
-    return at_seen + [place for place in blind if not any(_same_place(place, s) for s in at_seen)]
-
-
-def at_seen_count(places_to_try: Sequence[Place], magnets) -> int:
-    """How many of ``places_to_try`` (from :func:`places_to_try`) lead with both sides at seen magnets."""
-    count = 0
-    for place in places_to_try:
-        if not magnets or len(place) != 1 or not all(_at(side, magnets) for side in place[0]):
-            break
-        count += 1
-    return count
-
-
-def _at(side: AttachPoint, magnets) -> bool:
-    return side.axis is not None and any(
-        np.allclose(side.point, point) and np.allclose(side.axis, axis)
-        for point, axis in magnets.get(side.part, ())
-    )
+    return _blind_places(seen, planned, found)
 
 
 def _blind_places(seen, planned: list[Place], found) -> list[Place]:
