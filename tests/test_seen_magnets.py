@@ -22,8 +22,10 @@ from toolmacgyver.segmentation.scene_plane import Plane
 #: A magnet is found within this of its disc's centre [m] and its axis within this of the face's normal [deg].
 POINT_TOL = 0.002
 AXIS_TOL_DEG = 3.0
-#: In the simulator the seen disc is its visible face, 2 mm proud of the site's centre on the part's face.
-SIM_POINT_TOL = 0.005
+#: In the simulator a seen magnet is put back onto the face around it, at the site's centre (the hammer's
+#: blocks), or stays at its visible face, 2 mm proud of the site (plus 1 mm of its rim), where no face around
+#: it faces its way (the spatula blade's 4 mm edge under a 12 mm disc) [m].
+SIM_POINT_TOL = {"hammer": 0.001, "spatula": 0.004}
 SIM_AXIS_TOL_DEG = 5.0
 
 WOOD = (200, 150, 90)
@@ -216,7 +218,11 @@ def test_every_magnet_is_seen_once_where_it_is_and_nothing_else(scenario, seed):
                     for s in sites
                 ]
                 distance, angle = min(errors)
-                assert distance <= SIM_POINT_TOL and angle <= SIM_AXIS_TOL_DEG, (part_id, distance, angle)
+                assert distance <= SIM_POINT_TOL[scenario] and angle <= SIM_AXIS_TOL_DEG, (
+                    part_id,
+                    distance,
+                    angle,
+                )
     finally:
         env.close()
 

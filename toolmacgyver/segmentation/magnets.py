@@ -132,10 +132,15 @@ def find_magnets(
         tops.append(float(table.signed_distance(cloud).max()))
         centroids.append(cloud.mean(axis=0))
     points, normals, owners, views = [], [], [], []
+    surface, surface_normals = [], []
     eyes = [frame.camera_center for frame in frames]
     for view, frame in enumerate(frames):
         grid, grid_normals = _point_map(frame)
-        grey = appearance.mask(frame.rgb) & (frame.depth > 0) & np.isfinite(frame.depth)
+        measured = (frame.depth > 0) & np.isfinite(frame.depth)
+        grey = appearance.mask(frame.rgb) & measured
+        bare = measured & ~grey & np.isfinite(grid_normals).all(axis=-1)
+        surface.append(grid[bare][::SURFACE_STRIDE])
+        surface_normals.append(grid_normals[bare][::SURFACE_STRIDE])
         candidates, candidate_normals = grid[grey], grid_normals[grey]
         height = table.signed_distance(candidates)
         above = height >= ABOVE_TABLE
@@ -162,6 +167,8 @@ def find_magnets(
         return seen
     points, normals = np.concatenate(points), np.concatenate(normals)
     owners, views = np.concatenate(owners), np.concatenate(views)
+    surface, surface_normals = np.concatenate(surface), np.concatenate(surface_normals)
+    around = cKDTree(surface)
     for k, part in enumerate(parts):
         mine = owners == k
         for disc in _discs(points[mine]):
@@ -174,7 +181,7 @@ def find_magnets(
                 centroids[k],
             )
             if magnet is not None:
-                seen[part].append(magnet)
+                seen[part].append(_onto_surface(magnet, around, surface, surface_normals))
         seen[part].sort(key=lambda m: -m.pixels)
     return seen
 
@@ -201,6 +208,32 @@ def _discs(points: np.ndarray) -> list[np.ndarray]:
 
 #: A disc's face normal is the direction shared, within MODE_ANGLE_DEG [deg], by the most of its pixels.
 MODE_ANGLE_DEG = 15.0
+
+
+#: Every SURFACE_STRIDE-th bare (not magnet-coloured) pixel is kept to find the surface a disc sits on: the
+#: pixels within SURFACE_REACH [m] of its centre, facing its way (within MODE_ANGLE_DEG), are its face.
+SURFACE_STRIDE = 2
+SURFACE_REACH = 0.015
+#: A disc stands at most PROUD_MAX [m] off the face around it (a thicker one is not a magnet on that face).
+PROUD_MAX = 0.006
+
+
+def _onto_surface(
+    magnet: SeenMagnet, around: cKDTree, surface: np.ndarray, normals: np.ndarray
+) -> SeenMagnet:
+    """``magnet`` with its point moved along its axis onto the face around it: a disc stands proud of the
+    face it is stuck on, and the magnet's place is where it meets that face. Unchanged when no face around
+    it faces its way (a disc on an edge narrower than itself)."""
+    near = np.asarray(around.query_ball_point(magnet.point, SURFACE_REACH), dtype=int)
+    if near.size == 0:
+        return magnet
+    offset = (surface[near] - magnet.point) @ magnet.axis
+    facing = np.abs(normals[near] @ magnet.axis) >= np.cos(np.radians(MODE_ANGLE_DEG))
+    face = facing & (offset <= 0.0) & (offset >= -PROUD_MAX)
+    if face.sum() < MIN_PIXELS:
+        return magnet
+    point = magnet.point + float(np.median(offset[face])) * magnet.axis
+    return SeenMagnet(magnet.part, point, magnet.axis, magnet.pixels, magnet.views)
 
 
 def _point_map(frame: RGBDFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -252,6 +285,8 @@ def _magnet(
         close = unit @ unit.T >= np.cos(np.radians(MODE_ANGLE_DEG))
         mode = close[np.argmax(close.sum(axis=1))]
         axis = unit[mode].sum(axis=0)
+        if mode.sum() >= MIN_PIXELS // 2:
+            centre = points[good][mode].mean(axis=0)  # the disc's face, not its rim
     if axis @ (centre - inside) < 0:  # a disc half inside a part thinner than it shows its inner face too
         axis = -axis
     return SeenMagnet(part, centre, axis / np.linalg.norm(axis), int(points.shape[0]), int(seen_by.size))
