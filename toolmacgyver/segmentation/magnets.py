@@ -236,6 +236,22 @@ def _onto_surface(
     return SeenMagnet(magnet.part, point, magnet.axis, magnet.pixels, magnet.views)
 
 
+#: A disc's face, seen whole or in part, is about as wide one way as the other in its plane: its narrower
+#: spread is at least ROUND of its wider. The top of a disc's rim, all that shows of a magnet mostly hidden
+#: behind its part's edge (or a parked arm), is a crescent a sixth as wide as long, its normal square to
+#: the magnet's axis.
+ROUND = 0.4
+
+
+def _round(face: np.ndarray, axis: np.ndarray) -> bool:
+    """Whether the points ``face`` (n, 3) spread in their plane (square to ``axis``) like a disc's face."""
+    offsets = face - face.mean(axis=0)
+    unit = axis / np.linalg.norm(axis)
+    in_plane = offsets - np.outer(offsets @ unit, unit)
+    spread = np.linalg.svd(in_plane, compute_uv=False)
+    return bool(spread[0] > 0 and spread[1] >= ROUND * spread[0])
+
+
 def _point_map(frame: RGBDFrame) -> tuple[np.ndarray, np.ndarray]:
     """(H, W, 3) world points of ``frame``'s pixels (NaN without depth) and (H, W, 3) unit surface normals
     from the neighbouring pixels (central differences; NaN at the image's border and beside missing depth)."""
@@ -285,8 +301,11 @@ def _magnet(
         close = unit @ unit.T >= np.cos(np.radians(MODE_ANGLE_DEG))
         mode = close[np.argmax(close.sum(axis=1))]
         axis = unit[mode].sum(axis=0)
+        face = points[good][mode]
         if mode.sum() >= MIN_PIXELS // 2:
-            centre = points[good][mode].mean(axis=0)  # the disc's face, not its rim
+            centre = face.mean(axis=0)  # the disc's face, not its rim
+        if not _round(face, axis):
+            return None
     if axis @ (centre - inside) < 0:  # a disc half inside a part thinner than it shows its inner face too
         axis = -axis
     return SeenMagnet(part, centre, axis / np.linalg.norm(axis), int(points.shape[0]), int(seen_by.size))
