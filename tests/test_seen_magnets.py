@@ -34,7 +34,7 @@ TABLE = (230, 230, 230)
 TABLE_PLANE = Plane(np.array([0.0, 0.0, 1.0]), 0.0)
 
 
-def _wall_view(grey_disc=None, grey_band=None, *, width=320, height=240, f=300.0):
+def _wall_view(grey_disc=None, grey_band=None, *, grey_strip=None, width=320, height=240, f=300.0):
     """A camera 0.4 m in front of (+x) a wooden wall x = 0 (y in +-5 cm, z in 0-4 cm) standing on a light grey
     table z = 0, looking at it from 20 degrees above; ``grey_disc`` (centre (3,), radius) or ``grey_band``
     (z_low, z_high) is painted nickel on the wall. Returns the frame and the wall's part cloud (a box 4 cm
@@ -65,6 +65,10 @@ def _wall_view(grey_disc=None, grey_band=None, *, width=320, height=240, f=300.0
     if grey_disc is not None:
         centre, radius = grey_disc
         rgb[on_wall & (np.linalg.norm(hit - centre, axis=-1) <= radius)] = NICKEL
+    if grey_strip is not None:  # (centre (3,), half length along y, half height along z)
+        centre, half_y, half_z = grey_strip
+        inside = (np.abs(hit[..., 1] - centre[1]) <= half_y) & (np.abs(hit[..., 2] - centre[2]) <= half_z)
+        rgb[on_wall & inside] = NICKEL
     if grey_band is not None:
         rgb[on_wall & (hit[..., 2] >= grey_band[0]) & (hit[..., 2] <= grey_band[1])] = NICKEL
     ys, zs = np.meshgrid(np.linspace(-0.05, 0.05, 51), np.linspace(0.0, 0.04, 21))
@@ -95,6 +99,16 @@ def test_grey_patches_too_large_or_too_small_to_be_a_magnet_are_not_one():
     assert 0.1 > MAX_EXTENT and find_magnets([band], {"A": cloud}, TABLE_PLANE) == {"A": []}
     speck, cloud = _wall_view((np.array([0.0, 0.0, 0.02]), 0.0006))  # a few pixels
     assert find_magnets([speck], {"A": cloud}, TABLE_PLANE) == {"A": []}
+
+
+def test_a_grey_crescent_is_not_a_disc():
+    """What shows of a magnet mostly hidden behind an edge is a sliver of its rim: 12 mm by 2 mm here, enough
+    pixels at this range, but not round, and its normal says nothing of the magnet's axis."""
+    centre = np.array([0.0, 0.0, 0.02])
+    strip, cloud = _wall_view(grey_strip=(centre, 0.006, 0.001), f=900.0)
+    assert find_magnets([strip], {"A": cloud}, TABLE_PLANE) == {"A": []}
+    disc, cloud = _wall_view((centre, 0.006), f=900.0)
+    assert len(find_magnets([disc], {"A": cloud}, TABLE_PLANE)["A"]) == 1
 
 
 def test_magnet_finding_rejects_frames_without_colour_and_bad_appearances():
