@@ -583,3 +583,66 @@ def test_unknown_attachments_with_the_magnets_seen_build_as_if_told_where_they_a
     seen = summary["seen_magnets"]
     assert all(seen[part] for construction, _ in SEEN_SEQUENCES[(scenario, robot)] for part in construction)
     assert summary["seconds"]["inspect"] > 0
+
+
+def test_with_magnets_seen_the_constructions_showing_them_go_first_and_each_seen_pair_is_tried(
+    parked_hammer, tmp_path, monkeypatch
+):
+    """Unknown attachments, magnets seen (faked here: B's, C's and D's where they are, plus a second on D's far
+    face; none on A): constructions whose parts all show one come first, each tries only its pairs of seen
+    magnets, and a pair that joined and failed its test does not end its construction, since the other pair
+    is another joint."""
+    import toolmacgyver.build.loop as loop
+    from toolmacgyver.build import Attempt
+    from toolmacgyver.segmentation.magnets import SeenMagnet
+
+    env = parked_hammer
+    model, data = env.mj_model, env.mj_data
+
+    def at_site(part, k=0, shift=(0.0, 0.0, 0.0), flip=False):
+        site = model.site(env.parts[part].magnet_sites[k]).id
+        axis = data.site_xmat[site].reshape(3, 3)[:, 2].copy()
+        return SeenMagnet(part, data.site_xpos[site] + np.asarray(shift), -axis if flip else axis, 500, 3)
+
+    d_axis = data.site_xmat[model.site(env.parts["D"].magnet_sites[0]).id].reshape(3, 3)[:, 2]
+    seen = {
+        "A": [],
+        "B": [at_site("B")],
+        "C": [at_site("C")],
+        "D": [at_site("D"), at_site("D", shift=-0.04 * d_axis, flip=True)],  # the far face, facing away
+    }
+    monkeypatch.setattr(loop, "look_for_magnets", lambda env, perceived: seen)
+    tried = []
+
+    def fake_attempt(env, spec, candidate, *, index, **_):
+        construction, joint = candidate.construction, candidate.place[0]
+        tried.append((construction.parts, joint.target.point.copy()))
+        b_and_d = construction.parts == ("B", "D")
+        status, stage = (Status.BROKE, "strike") if not b_and_d or len(tried) == 1 else (Status.OK, "")
+        if b_and_d and len([t for t in tried if t[0] == ("B", "D")]) == 1:
+            status, stage = Status.BROKE, "strike"  # the first pair of B + D joins and breaks
+        return Attempt.of(
+            construction,
+            candidate.rank,
+            candidate.plan,
+            index,
+            reason="-",
+            status=status,
+            stage=stage,
+            success=status is Status.OK,
+        )
+
+    monkeypatch.setattr(loop, "run_attempt", fake_attempt)
+    monkeypatch.setattr(loop, "plan_attempt", lambda *args, **kwargs: (None, None))
+    report = run_build(
+        "hammer", BuildOptions(attachments="unknown", max_attempts=40, out_dir=tmp_path), env=env
+    )
+    assert report.success and report.attempts[-1].construction == ("B", "D")
+    constructions = [parts for parts, _ in tried]
+    assert all("A" not in parts for parts in constructions)  # those showing magnets all came first
+    b_and_d = [point for parts, point in tried if parts == ("B", "D")]
+    assert len(b_and_d) == 2 and not np.allclose(b_and_d[0], b_and_d[1])  # both of D's seen magnets
+    # the pair B's magnet meets without turning B round (D's own, facing B) before the far one
+    assert np.allclose(b_and_d[0], seen["D"][0].point, atol=0.005)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert sorted(summary["seen_magnets"]) == ["A", "B", "C", "D"] and summary["seen_magnets"]["A"] == []

@@ -339,6 +339,10 @@ class _Run:
         if hooks.on_attempt is not None:
             hooks.on_attempt(attempt)
 
+    def _both_seen(self, construction) -> bool:
+        """Whether every part of ``construction`` shows a magnet (unknown attachments, looked for)."""
+        return self.magnets is not None and all(self.magnets.get(part) for part in construction.parts)
+
     def try_places(self, env, rank_index: int, construction, *, limit: int) -> None:
         """Try ``construction`` at its places in order: plan each, build what can be built, until one works,
         its pick fails, its grasp part cannot be held, or the budget is spent."""
@@ -383,9 +387,10 @@ class _Run:
             if joined or attempt.status is Status.REFUSED:
                 for part, point, axis in found_magnets(place):
                     self.found.setdefault(part, []).append((point, axis))
-            if joined and self.options.attachments == "unknown":
+            if joined and self.options.attachments == "unknown" and not self._both_seen(construction):
                 # The joint these parts' magnets make was built and failed the task for the tool's own
-                # reason; another place of the same parts would need another magnet on each of them.
+                # reason; another place of the same parts would need another magnet on each of them. (Where
+                # both show magnets, the places are the pairs of those: each is another joint to try.)
                 break
 
 

@@ -202,10 +202,11 @@ def places_to_try(seen, construction, attachments: str, found, magnets=None) -> 
     """:func:`places` of ``construction`` with what earlier attempts found (unknown attachments, one joint).
 
     When both parts of the joint show magnets (``magnets``: part -> [(point, axis)], :func:`seen_magnets`),
-    only the pairs of those are tried, nearest the planner's first place first (the paper's P): the cameras
-    saw every side of both parts, so their other faces have no magnet to try (measured: where a pair of seen
-    magnets did not engage, the hammer's C + D facing the same way, 40 blind places after it never engaged
-    either). A magnet seen on one part only is offered with every face of the other, as a found one is.
+    only the pairs of those are tried, the least turn of the held part first, then nearest the planner's
+    first place (the paper's P): the cameras saw every side of both parts, so their other faces have no
+    magnet to try (measured: where a pair of seen magnets did not engage, the hammer's C + D facing the
+    same way, 40 blind places after it never engaged either). A magnet seen on one part only is offered with
+    every face of the other, as a found one is.
 
     A magnet found on a part (``found``: part -> [(point (3,), axis (3,))], world frame, see
     :func:`found_magnets`) is still there: besides the planner's places, it is offered with every face of the
@@ -252,8 +253,10 @@ def _blind_places(seen, planned: list[Place], found) -> list[Place]:
 
 
 def _at_seen_magnets(first: JointPlace, magnets: Mapping[str, Sequence]) -> list[Place]:
-    """Every pair of a magnet seen on the held part and one on the target part, the pairs nearest ``first``
-    (the planner's first place) first; empty unless both parts show one."""
+    """Every pair of a magnet seen on the held part and one on the target part; empty unless both parts show
+    one. Those the arm can join turning the held part least come first (:func:`held_turn`, as for tied
+    configurations with known attachments: the spoon's B + D with D1, no turn, carried the beans in all 40
+    tries, with D0, a half turn, in none of 17), then those nearest ``first`` (the planner's first place)."""
     held, target = first.held.part, first.target.part
     if not magnets.get(held) or not magnets.get(target):
         return []
@@ -263,14 +266,14 @@ def _at_seen_magnets(first: JointPlace, magnets: Mapping[str, Sequence]) -> list
         for tp, ta in magnets[target]
     ]
 
-    def distance(place: Place) -> float:
+    def key(place: Place) -> tuple[float, float]:
         joint = place[0]
-        return float(
-            np.linalg.norm(joint.held.point - np.asarray(first.held.point))
-            + np.linalg.norm(joint.target.point - np.asarray(first.target.point))
+        distance = np.linalg.norm(joint.held.point - np.asarray(first.held.point)) + np.linalg.norm(
+            joint.target.point - np.asarray(first.target.point)
         )
+        return round(held_turn(None, place), 2), float(distance)
 
-    return sorted(pairs, key=distance)
+    return sorted(pairs, key=key)
 
 
 def _same_place(a: Place, b: Place) -> bool:
@@ -296,7 +299,8 @@ TIE_E_CONST = 0.05
 def held_turn(env, place: Place) -> float:
     """How far [rad] the arm must turn the held part about the vertical, from how it lies, to present the held
     side of ``place``'s first joint against the target side (their outward axes opposed, in the horizontal
-    plane; known attachments: magnet indices, read where they are in ``env`` now)."""
+    plane; known attachments: magnet indices, read where they are in ``env`` now; points, as seen, need no
+    ``env``)."""
     joint = place[0]
     held, target = joint.held.in_world(env).axis, joint.target.in_world(env).axis
     if held is None or target is None:
