@@ -9,7 +9,9 @@ Unknown attachments: an attempt whose magnets engaged (or repelled, like poles) 
 part where it joined them. Later constructions with that part try it there first, with every face of the
 other part (:func:`~toolmacgyver.build.places.places_to_try`), and a construction
 whose joint was made and whose tool then failed its test is left: another place of the same parts would need
-another magnet on each.
+another magnet on each. Unless ``options.see_magnets`` is off, the robot first looks at the parts for their
+magnets (:func:`~toolmacgyver.build.scene.look_for_magnets`): constructions whose parts all show one go
+first, and where both parts show magnets only the pairs of those are tried.
 
 With the prediction, a part on the table that is predicted to do the job as it is, and is the better tool, is
 tried before any construction (tool substitution, :mod:`~toolmacgyver.build.substitute`).
@@ -26,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from .attempt import Candidate, StageHook, plan_attempt, run_attempt
-from .options import BuildOptions
+from .options import BuildOptions, check_robot_supported
 from .outputs import AttemptLog, write_summary
-from .places import by_seen_magnets, found_magnets, known_order, places_to_try, seen_magnets
+from .places import by_prediction, by_seen_magnets, found_magnets, known_order, places_to_try, seen_magnets
 from .records import Attempt, BuildReport
 from .scene import initial_scene, look, look_for_magnets, make_build_env, rank_seen
 from .substitute import choose, run_whole_attempt, whole_candidates
@@ -75,8 +77,7 @@ def run_build(
         With ``options.predict``: called once with ``[(rank index, construction, Prediction)]`` before the
         first attempt.
     on_magnets : callable, optional
-        Unknown attachments with ``options.see_magnets``: called once with the magnets seen on the parts
-        (part -> [:class:`~toolmacgyver.segmentation.magnets.SeenMagnet`]) before the first attempt.
+        Called once with the magnets seen (part -> [SeenMagnet]) when the build looks for them (unknown ones).
     env : ToolConstructionEnv, optional
         An environment made with the MINK_ARM_IK controller for ``options.robot`` (made here when None).
 
@@ -92,7 +93,7 @@ def run_build(
     from ..control.workspace import check_reach
 
     check_reach(spec, options.robot)  # a part beyond the arm: say so before minutes of setup
-    _check_robot_supported(spec, options.robot)
+    check_robot_supported(spec, options.robot)
     hooks = _Hooks(
         on_ranking,
         on_attempt,
@@ -392,31 +393,3 @@ class _Run:
                 # reason; another place of the same parts would need another magnet on each of them. (Where
                 # both show magnets, the places are the pairs of those: each is another joint to try.)
                 break
-
-
-def by_prediction(ordered: list[tuple[int, Any]], predictions: dict[int, Any]) -> list[tuple[int, Any]]:
-    """``ordered`` ((rank index, construction)) sorted by their predictions' priority
-    (:attr:`toolmacgyver.predict.Prediction.priority`; 1 for one not predicted), stably, with every
-    construction of finite e_const before those of infinite (the loop stops at the first of those: a part
-    without magnets has nothing to attach)."""
-
-    def key(item: tuple[int, Any]) -> tuple[bool, int]:
-        prediction = predictions.get(item[0])
-        return (not math.isfinite(item[1].e_const), 1 if prediction is None else prediction.priority)
-
-    return sorted(ordered, key=key)
-
-
-def _check_robot_supported(spec, robot: str) -> None:
-    """Refuse a robot whose builds of the scenario's task are known not to work (the task says why)."""
-    from ..control.controller import available_robots
-    from ..errors import NotSupportedError
-    from ..tasks import get_task
-
-    unsupported = dict(get_task(spec.task).unsupported_robots)
-    if robot in unsupported:
-        others = [r for r in available_robots() if r not in unsupported]
-        raise NotSupportedError(
-            f"scenario {spec.name!r} (task {spec.task!r}) is not supported with the {robot}: {unsupported[robot]}; "
-            f"robots it builds with: {', '.join(others)}"
-        )

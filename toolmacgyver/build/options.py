@@ -114,3 +114,18 @@ class BuildOptions:
         return self.max_attempts or scenario_max_attempts * (
             UNKNOWN_ATTEMPTS_FACTOR if self.attachments == "unknown" else 1
         )
+
+
+def check_robot_supported(spec, robot: str) -> None:
+    """Refuse a robot whose builds of the scenario's task are known not to work (the task says why)."""
+    from ..control.controller import available_robots
+    from ..errors import NotSupportedError
+    from ..tasks import get_task
+
+    unsupported = dict(get_task(spec.task).unsupported_robots)
+    if robot in unsupported:
+        others = [r for r in available_robots() if r not in unsupported]
+        raise NotSupportedError(
+            f"scenario {spec.name!r} (task {spec.task!r}) is not supported with the {robot}: {unsupported[robot]}; "
+            f"robots it builds with: {', '.join(others)}"
+        )

@@ -8,6 +8,7 @@ faces around the candidate attachment points P of every alignment, in the planne
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -343,3 +344,16 @@ def known_order(env, seen, ranking) -> list[tuple[int, Any]]:
     """The order the build tries a known-attachment ``ranking`` in: :func:`break_ties` with each
     configuration's :func:`held_turn` at its one place, read in ``env`` from the ``seen`` parts."""
     return break_ties(ranking, lambda c: held_turn(env, places(seen, c, "known")[0]))
+
+
+def by_prediction(ordered: list[tuple[int, Any]], predictions: dict[int, Any]) -> list[tuple[int, Any]]:
+    """``ordered`` ((rank index, construction)) sorted by their predictions' priority
+    (:attr:`toolmacgyver.predict.Prediction.priority`; 1 for one not predicted), stably, with every
+    construction of finite e_const before those of infinite (the loop stops at the first of those: a part
+    without magnets has nothing to attach)."""
+
+    def key(item: tuple[int, Any]) -> tuple[bool, int]:
+        prediction = predictions.get(item[0])
+        return (not math.isfinite(item[1].e_const), 1 if prediction is None else prediction.priority)
+
+    return sorted(ordered, key=key)
