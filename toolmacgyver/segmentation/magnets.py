@@ -68,17 +68,19 @@ ON_PART = 0.02
 ABOVE_TABLE = 0.003
 #: Points of one disc are linked when closer than LINK [m] (a few pixels at the inspection views' range).
 LINK = 0.003
-#: A disc is at least MIN_PIXELS pixels (over all views; a magnet in full view at 1 m is a few hundred in
-#: 1280 x 960 frames, a sliver behind an edge gives a poor centre and axis) and at most MAX_EXTENT [m]
-#: across (larger grey patches are something else: a steel plate, a glare over a whole face).
+#: A disc is at least MIN_PIXELS pixels (over all views; a 12 mm magnet in full view of the simulator's
+#: inspection views, 640 x 480 at 25 cm, is about a thousand, while a sliver behind an edge gives a poor centre
+#: and axis) and at most MAX_EXTENT [m] across (larger grey patches are something else: a steel part, a
+#: glare over a whole face).
 MIN_PIXELS = 24
 MAX_EXTENT = 0.04
 
 
 @dataclass(frozen=True)
 class SeenMagnet:
-    """A magnet seen on ``part``: its centre ``point`` (3,) [m] and outward unit ``axis`` (3,), world frame,
-    from ``pixels`` pixels in ``views`` frames."""
+    """A magnet seen on ``part``: ``point`` (3,) [m], the centre of its disc where it meets the part's face
+    (or of its visible face, where no face around it faces its way), and its outward unit ``axis`` (3,),
+    world frame, from ``pixels`` pixels in ``views`` frames."""
 
     part: str
     point: np.ndarray
