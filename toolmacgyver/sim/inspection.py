@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from ..segmentation import RGBDFrame
-from .camera import PERCEPTION_RENDER_OFF, _make_renderer, _render_both
+from .camera import BACKGROUND_FRACTION, PERCEPTION_RENDER_OFF, _make_renderer, _render_both
 from .parts import MAGNET_SITE_GROUP
 
 #: How a nickel-plated magnet is drawn in the inspection views (RGBA).
@@ -90,7 +90,7 @@ def inspection_frames(
                 K, pose = _free_camera(renderer.scene, WIDTH, HEIGHT)
                 rgb, depth = _render_both(renderer)
                 far = model.vis.map.zfar * model.stat.extent
-                depth[depth >= 0.99 * far] = 0.0
+                depth[depth >= BACKGROUND_FRACTION * far] = 0.0  # no surface before the far plane
                 if robot is not None and robot.size:
                     renderer.enable_segmentation_rendering()
                     try:
