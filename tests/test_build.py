@@ -213,13 +213,28 @@ def test_what_the_planner_cannot_build_is_logged_but_not_counted_as_an_attempt(
     assert len(lines) == len(report.attempts) + len(report.planning)
 
 
+def _faked(candidate, index, status, stage):
+    """A faked attempt of ``candidate`` that ended with ``status`` at ``stage`` (success when OK)."""
+    from toolmacgyver.build import Attempt
+
+    return Attempt.of(
+        candidate.construction,
+        candidate.rank,
+        candidate.plan,
+        index,
+        reason="-",
+        status=status,
+        stage=stage,
+        success=status is Status.OK,
+    )
+
+
 def test_a_joint_made_and_failed_ends_its_construction_and_its_magnets_are_tried_first_later(
     parked_hammer, tmp_path, monkeypatch
 ):
     """Unknown attachments: B+C's magnets engage at its third place and the tool breaks; B+C's other places are
     not tried (they would need other magnets), and the next construction with B starts at B's found magnet."""
     import toolmacgyver.build.loop as loop
-    from toolmacgyver.build import Attempt
 
     tried = []
 
@@ -237,16 +252,7 @@ def test_a_joint_made_and_failed_ends_its_construction_and_its_magnets_are_tried
             status, stage = Status.TIMEOUT, "attach"
         if status is Status.BROKE:
             tried_b_magnet.append(np.asarray(held.point))
-        return Attempt.of(
-            construction,
-            candidate.rank,
-            candidate.plan,
-            index,
-            reason="-",
-            status=status,
-            stage=stage,
-            success=status is Status.OK,
-        )
+        return _faked(candidate, index, status, stage)
 
     tried_b_magnet: list = []
     monkeypatch.setattr(loop, "run_attempt", fake_attempt)
@@ -593,7 +599,6 @@ def test_with_magnets_seen_the_constructions_showing_them_go_first_and_each_seen
     magnets, and a pair that joined and failed its test does not end its construction, since the other pair
     is another joint."""
     import toolmacgyver.build.loop as loop
-    from toolmacgyver.build import Attempt
     from toolmacgyver.segmentation.magnets import SeenMagnet
 
     env = parked_hammer
@@ -617,20 +622,10 @@ def test_with_magnets_seen_the_constructions_showing_them_go_first_and_each_seen
     def fake_attempt(env, spec, candidate, *, index, **_):
         construction, joint = candidate.construction, candidate.place[0]
         tried.append((construction.parts, joint.target.point.copy()))
-        b_and_d = construction.parts == ("B", "D")
-        status, stage = (Status.BROKE, "strike") if not b_and_d or len(tried) == 1 else (Status.OK, "")
-        if b_and_d and len([t for t in tried if t[0] == ("B", "D")]) == 1:
-            status, stage = Status.BROKE, "strike"  # the first pair of B + D joins and breaks
-        return Attempt.of(
-            construction,
-            candidate.rank,
-            candidate.plan,
-            index,
-            reason="-",
-            status=status,
-            stage=stage,
-            success=status is Status.OK,
-        )
+        later_b_and_d = construction.parts == ("B", "D") and [t[0] for t in tried].count(("B", "D")) > 1
+        # every joint made breaks on the blow but the second pair of B + D tried, which works
+        status, stage = (Status.OK, "") if later_b_and_d else (Status.BROKE, "strike")
+        return _faked(candidate, index, status, stage)
 
     monkeypatch.setattr(loop, "run_attempt", fake_attempt)
     monkeypatch.setattr(loop, "plan_attempt", lambda *args, **kwargs: (None, None))
